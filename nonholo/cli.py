@@ -1,0 +1,211 @@
+"""The ``nonholo`` command line.
+
+    nonholo plan (--urdf FILE | --robot NAME) [--passive JOINT] --start A1 .. An --goal A1 .. An
+                 [--max-acc X ..] [--gravity on|off] [--json] [--out FILE.npz|FILE.csv]
+    nonholo demo [--json]
+    nonholo robots
+
+Bad input gives one line on stderr naming the problem, and exit code 2 — never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections.abc import Sequence
+from typing import Any, NoReturn
+
+import numpy as np
+
+from .errors import InputError, NonholoError
+from .integrate import RK4, Adaptive
+from .output import check_output_path, write_samples
+from .planner import PAPER_MAX_ACC, Plan, plan
+from .robots import DEFAULT_ROBOT, bundled_robots, load
+
+#: The paper's example (Sec. 5, Fig. 5): start, goal and the printed results.
+PAPER_START = (0.0, 0.0)
+PAPER_GOAL = (0.524, 1.571)
+PAPER_FIG5 = {"intermediate": -0.541, "swing_a": 0.520, "free": 0.018, "swing_b": 2.077,
+              "total": 2.615}
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error message and exit code 2."""
+
+    def error(self, message: str) -> NoReturn:
+        sys.stderr.write(f"{self.prog}: error: {message}\n")
+        raise SystemExit(2)
+
+
+def _robot_args(p: argparse.ArgumentParser) -> None:
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--urdf", metavar="FILE", help="a URDF file")
+    src.add_argument("--robot", metavar="NAME",
+                     help=f"a robot we ship ({', '.join(bundled_robots())}) or an "
+                          "example-robot-data name (ur5, panda, double_pendulum, ...)")
+    p.add_argument("--passive", metavar="JOINT",
+                   help="the passive joint (default: the joint with <limit effort=\"0\">)")
+    p.add_argument("--gravity", choices=("on", "off"), default="on",
+                   help="keep the model's gravity (on, default) or switch it off; gravity must "
+                        "exert no torque on the passive joint")
+
+
+def _plan_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--start", type=float, nargs="+", required=True, metavar="A",
+                   help="start joint angles, rad, one per joint in model order")
+    p.add_argument("--goal", type=float, nargs="+", required=True, metavar="A",
+                   help="goal joint angles, rad, one per joint in model order")
+    p.add_argument("--max-acc", type=float, nargs="+", default=[PAPER_MAX_ACC], metavar="X",
+                   help="peak |acceleration| of the active joints, rad/s^2: one value or one per "
+                        "active joint (default 4*pi, the paper's)")
+    p.add_argument("--integrator", choices=("rk4", "adaptive"), default="rk4",
+                   help="Eq. 8 integrator: the paper's RK4 (default) or adaptive DOP853")
+    p.add_argument("--steps", type=int, default=256, help="RK4 steps per swing (default 256)")
+    p.add_argument("--tol", type=float, default=1e-10,
+                   help="relative tolerance of the adaptive integrator (default 1e-10)")
+    p.add_argument("--no-refine", action="store_true",
+                   help="keep the best search candidate (the paper's grid) without refining it")
+    p.add_argument("--seed", type=int, default=0, help="seed of the Sobol search (n-DOF)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="nonholo", description="Time-scaling planning for arms with one "
+                     "passive joint (Arai, Tanie, Shiroma 1998).")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p = sub.add_parser("plan", help="plan a rest-to-rest positioning (Sec. 3)")
+    _robot_args(p)
+    _plan_args(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--out", metavar="FILE",
+                   help="write t, q, dq, ddq, tau sampled at 1 kHz to FILE.npz or FILE.csv")
+
+    d = sub.add_parser("demo", help="the paper's example (Fig. 5) on planar_2r, beside the "
+                                    "paper's numbers")
+    d.add_argument("--json", action="store_true", help="print one JSON object")
+
+    sub.add_parser("robots", help="list the robots we ship")
+    return parser
+
+
+def _integrator(args: argparse.Namespace) -> RK4 | Adaptive:
+    if args.integrator == "rk4":
+        if args.steps < 1:
+            raise InputError(f"--steps must be at least 1, got {args.steps}")
+        return RK4(steps=args.steps)
+    if not args.tol > 0:
+        raise InputError(f"--tol must be positive, got {args.tol}")
+    return Adaptive(rtol=args.tol, atol=args.tol * 1e-2)
+
+
+def _fmt(x: float, unit: str = "") -> str:
+    return f"{x:.4f}{unit}"
+
+
+def _table(result: Plan, elapsed: float) -> str:
+    r, d = result.robot, result.durations
+    lines = [
+        f"robot {r.name}: joints {', '.join(r.joint_names)}; passive {r.passive_name}",
+        f"  intermediate posture  {np.round(result.intermediate, 4).tolist()} rad "
+        f"({', '.join(r.active_names)})",
+        f"  swing A               {_fmt(d.swing_a, ' s')}   (kappa_A {result.kappa_a:.4f})",
+        f"  free rotation         {_fmt(d.free, ' s')}   (passive rate "
+        f"{result.passive_rate:.4f} rad/s)",
+        f"  swing B               {_fmt(d.swing_b, ' s')}   (kappa_B {result.kappa_b:.4f})",
+        f"  total                 {_fmt(d.total, ' s')}",
+        f"  search                {result.search.method}: {result.search.candidates} candidates,"
+        f" {result.search.feasible} met the sign condition; planned in {elapsed:.2f} s",
+    ]
+    if result.check is not None:
+        c = result.check
+        lines.append(f"  check                 passive torque residual {c.residual_max:.2e} N m;"
+                     f" independent simulation ends {c.final_error:.2e} rad from the goal, "
+                     f"{c.final_rate:.2e} rad/s")
+    return "\n".join(lines)
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    if args.out:
+        check_output_path(args.out)
+    robot = load(args.robot, urdf=args.urdf, passive=args.passive, gravity=args.gravity == "on")
+    t0 = time.perf_counter()
+    result = plan(robot, args.start, args.goal, max_acc=args.max_acc,
+                  integrator=_integrator(args), refine=not args.no_refine, seed=args.seed)
+    elapsed = time.perf_counter() - t0
+    if args.out:
+        smp = result.sample_rate(1000.0)
+        write_samples(args.out, robot.joint_names,
+                      {"t": smp.t, "q": smp.q, "dq": smp.dq, "ddq": smp.ddq, "tau": smp.tau})
+    if args.json:
+        print(json.dumps(result.summary()))
+    else:
+        print(_table(result, elapsed))
+        if args.out:
+            print(f"  wrote                 {args.out}")
+    return 0
+
+
+def demo_plans() -> tuple[Plan, Plan]:
+    """The paper's example planned with the paper's search, and refined."""
+    robot = load(DEFAULT_ROBOT, passive="joint2")
+    paper = plan(robot, PAPER_START, PAPER_GOAL, max_acc=PAPER_MAX_ACC, refine=False)
+    refined = plan(robot, PAPER_START, PAPER_GOAL, max_acc=PAPER_MAX_ACC, refine=True)
+    return paper, refined
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    paper, refined = demo_plans()
+    if args.json:
+        print(json.dumps({"paper": PAPER_FIG5, "grid": paper.summary(),
+                          "refined": refined.summary()}))
+        return 0
+
+    def row(name: str, ref: float, a: float, b: float, unit: str) -> str:
+        return f"  {name:<22}{ref:>10.3f}{a:>16.3f}{b:>12.3f}  {unit}"
+
+    print("The paper's example (Sec. 5, Fig. 5) on planar_2r: L = 0.3 m, lambda = 0.2 m,")
+    print("from (0, 0) to (0.524, 1.571) rad, |acceleration| <= 4*pi rad/s^2, RK4 256 steps.")
+    print(f"  {'':<22}{'paper':>10}{'paper search':>16}{'refined':>12}")
+    print(row("intermediate angle", PAPER_FIG5["intermediate"], paper.intermediate[0],
+              refined.intermediate[0], "rad"))
+    for key, name in (("swing_a", "swing A"), ("free", "free rotation"),
+                      ("swing_b", "swing B"), ("total", "total")):
+        a = paper.durations.total if key == "total" else getattr(paper.durations, key)
+        b = refined.durations.total if key == "total" else getattr(refined.durations, key)
+        print(row(name, PAPER_FIG5[key], a, b, "s"))
+    for label, p in (("paper search", paper), ("refined", refined)):
+        c = p.check
+        assert c is not None
+        print(f"  check ({label}): passive torque residual {c.residual_max:.1e} N m; "
+              f"independent simulation ends {c.final_error:.1e} rad from the goal")
+    print("'paper search': theta_a0 +/- pi at pi/180, as in the paper; 'refined': then zoomed "
+          "to the continuous optimum of the total time.")
+    return 0
+
+
+def _cmd_robots(args: argparse.Namespace) -> int:
+    for name in bundled_robots():
+        print(name)
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``nonholo`` console script; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    handlers: dict[str, Any] = {"plan": _cmd_plan, "demo": _cmd_demo, "robots": _cmd_robots}
+    try:
+        return int(handlers[args.command](args))
+    except NonholoError as exc:
+        sys.stderr.write(f"nonholo: error: {exc}\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write("nonholo: interrupted\n")
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

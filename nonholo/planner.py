@@ -1,0 +1,521 @@
+"""Bi-directional time-scaled planning (Sec. 3.2, Eq. 9–11).
+
+Swing A moves the active joints from θ_a0 to an intermediate posture θ_am; Eq. 8 integrated
+forward from rest gives θ_pA and dθ_pA/ds (κ_A = 1). Swing B moves them from θ_am to θ_ad; Eq. 8
+integrated backward from rest at the goal gives θ_pB and dθ_pB/ds. Where the two rates have the
+same sign (the sign condition), time-scaling joins them (Eq. 9–11):
+
+    κ_A / κ_B = (dθ_pB/ds) / (dθ_pA/ds)                                         (Eq. 11)
+
+and the passive joint rotates freely at ω = κ_A dθ_pA/ds for the smallest non-negative pause
+(θ_pB − θ_pA + 2nπ)/ω. The factors are as large as the acceleration limit allows: one swing's
+peak active acceleration equals the limit, the other's is within it (Sec. 5).
+
+θ_am is searched (one active joint: the paper's θ_a0 ± π at π/180; several: a scrambled Sobol
+set) for the least total time, then refined locally; every candidate of a search is integrated
+in one batch.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.interpolate import BPoly
+from scipy.stats import qmc
+
+from .errors import InputError, NoPlanError
+from .integrate import RK4, Integrator, PassivePath, integrate_swing
+from .model import UnderactuatedRobot
+from .profiles import CYCLOID, Profile
+from .swing import Swing
+
+TWO_PI = 2.0 * np.pi
+#: The paper's acceleration limit of the active joint (Sec. 5), rad/s².
+PAPER_MAX_ACC = 4.0 * np.pi
+
+
+@dataclass(frozen=True)
+class Connection:
+    """The joining of Swing A and Swing B for a batch of intermediate postures (Eq. 9–11).
+
+    All arrays have shape (B,); ``ok`` marks the candidates meeting the sign condition.
+    Times in s, rates in rad/s, angles in rad.
+    """
+
+    theta_pA: np.ndarray
+    rate_pA: np.ndarray  # dθ_pA/ds, i.e. θ̇_pA for κ_A = 1
+    theta_pB: np.ndarray
+    rate_pB: np.ndarray  # dθ_pB/ds, i.e. θ̇_pB for κ_B = 1
+    ok: np.ndarray
+    kappa_a: np.ndarray
+    kappa_b: np.ndarray
+    swing_a: np.ndarray
+    free: np.ndarray
+    swing_b: np.ndarray
+    total: np.ndarray
+    turns: np.ndarray  # n with θ_pA + ω·pause = θ_pB + 2πn
+
+
+def connect(
+    theta_pA: np.ndarray,
+    rate_pA: np.ndarray,
+    theta_pB: np.ndarray,
+    rate_pB: np.ndarray,
+    kappa_a_max: np.ndarray,
+    kappa_b_max: np.ndarray,
+) -> Connection:
+    """Eq. 9–11 and the free-rotation pause, vectorised over candidates.
+
+    ``kappa_*_max`` are the largest factors each swing's limits allow (inf for no motion).
+    A candidate is ``ok`` when the rates have the same (non-zero) sign and both factors are
+    finite and positive; otherwise its times are inf.
+    """
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        ratio = rate_pB / rate_pA  # κ_A / κ_B, Eq. 11
+        kappa_b = np.minimum(kappa_b_max, kappa_a_max / ratio)
+        kappa_a = ratio * kappa_b
+        ok = (
+            (rate_pA * rate_pB > 0)
+            & np.isfinite(ratio)
+            & np.isfinite(kappa_a) & np.isfinite(kappa_b)
+            & (kappa_a > 0) & (kappa_b > 0)
+        )
+        omega = kappa_a * rate_pA
+        gap = np.mod(np.sign(omega) * (theta_pB - theta_pA), TWO_PI)
+        gap = np.where(TWO_PI - gap < 1e-12, 0.0, gap)
+        free = gap / np.abs(omega)
+        turns = np.round((theta_pA + omega * free - theta_pB) / TWO_PI)
+        t_a, t_b = 1.0 / kappa_a, 1.0 / kappa_b
+        inf = np.full_like(free, np.inf)
+        return Connection(
+            theta_pA=theta_pA, rate_pA=rate_pA, theta_pB=theta_pB, rate_pB=rate_pB, ok=ok,
+            kappa_a=np.where(ok, kappa_a, np.nan), kappa_b=np.where(ok, kappa_b, np.nan),
+            swing_a=np.where(ok, t_a, inf), free=np.where(ok, free, inf),
+            swing_b=np.where(ok, t_b, inf), total=np.where(ok, t_a + free + t_b, inf),
+            turns=np.where(ok, turns, 0).astype(int),
+        )
+
+
+@dataclass
+class Problem:
+    """One positioning problem: robot, start and goal (joint angles), limits and integrator."""
+
+    robot: UnderactuatedRobot
+    start: np.ndarray
+    goal: np.ndarray
+    max_acc: np.ndarray  # (n-1,), rad/s²
+    integrator: Integrator = field(default_factory=RK4)
+    profile: Profile = field(default=CYCLOID)
+    evaluations: int = 0  # Eq. 8 evaluations spent so far
+
+    @property
+    def start_a(self) -> np.ndarray:
+        return self.start[self.robot.a]
+
+    @property
+    def goal_a(self) -> np.ndarray:
+        return self.goal[self.robot.a]
+
+    def swings(self, mid: np.ndarray) -> tuple[Swing, Swing]:
+        """Swing A (start -> mid) and Swing B (mid -> goal) for a batch of postures (B, n-1)."""
+        B = mid.shape[0]
+        a = Swing(np.broadcast_to(self.start_a, mid.shape), mid, self.profile)
+        b = Swing(mid, np.broadcast_to(self.goal_a, mid.shape), self.profile)
+        assert a.start.shape == (B, mid.shape[1])
+        return a, b
+
+    def evaluate(self, mid: np.ndarray, *, table: bool = False
+                 ) -> tuple[Connection, PassivePath, PassivePath]:
+        """Integrate both swings of every candidate posture in one batch and connect them."""
+        mid = np.atleast_2d(np.asarray(mid, dtype=float))
+        sw_a, sw_b = self.swings(mid)
+        p = self.robot.p
+        path_a = integrate_swing(self.robot, sw_a, self.start[p], integrator=self.integrator,
+                                 table=table)
+        path_b = integrate_swing(self.robot, sw_b, self.goal[p], backward=True,
+                                 integrator=self.integrator, table=table)
+        self.evaluations += path_a.evaluations + path_b.evaluations
+        conn = connect(
+            path_a.theta[:, -1], path_a.dtheta[:, -1], path_b.theta[:, 0], path_b.dtheta[:, 0],
+            sw_a.kappa_max(self.max_acc), sw_b.kappa_max(self.max_acc),
+        )
+        return conn, path_a, path_b
+
+    def total(self, mid: np.ndarray) -> np.ndarray:
+        """Total positioning time of each candidate (inf where the sign condition fails)."""
+        return self.evaluate(mid)[0].total
+
+
+@dataclass(frozen=True)
+class SearchReport:
+    """What the search over θ_am looked at."""
+
+    method: str
+    candidates: int
+    feasible: int  # candidates meeting the sign condition
+    best_grid_total: float  # s, best candidate before refinement
+    refined_total: float  # s
+    evaluations: int  # Eq. 8 evaluations (items), search and refinement
+
+
+def _grid_candidates(problem: Problem, span: float, step: float) -> np.ndarray:
+    k = np.arange(-int(round(span / step)), int(round(span / step)) + 1)
+    k = k[k != 0]
+    return problem.start_a[None, :] + (k * step)[:, None]
+
+
+def _sobol_candidates(problem: Problem, count: int, span: float, seed: int) -> np.ndarray:
+    na = problem.start_a.size
+    robot = problem.robot
+    lo = np.maximum(problem.start_a - span, robot.lower[robot.a])
+    hi = np.minimum(problem.start_a + span, robot.upper[robot.a])
+    m = int(np.ceil(np.log2(max(count, 2))))
+    pts = qmc.Sobol(d=na, scramble=True, seed=seed).random_base2(m)
+    return lo + pts * (hi - lo)
+
+
+def _refine_1d(problem: Problem, best: np.ndarray, best_total: float, step: float,
+               rounds: int = 4, points: int = 16) -> tuple[np.ndarray, float]:
+    """Zoom in around the best grid posture: each round a batch of ``points`` candidates
+    in [θ − w, θ + w], w shrinking ×(points/2) per round. Never returns a worse posture."""
+    centre, total, width = best.copy(), best_total, step
+    for _ in range(rounds):
+        offs = np.linspace(-width, width, points)
+        cands = centre[None, :] + offs[:, None]
+        totals = problem.total(cands)
+        i = int(np.argmin(totals))
+        if totals[i] < total:
+            centre, total = cands[i], float(totals[i])
+        width = 2.0 * width / (points - 1)
+    return centre, total
+
+
+def _refine_nd(problem: Problem, best: np.ndarray, best_total: float, step: float,
+               iterations: int = 40, min_step: float = 1e-4) -> tuple[np.ndarray, float]:
+    """Batched compass search: every iteration evaluates ±h along each joint and the
+    diagonals in one batch, moves to the best improvement, halves h when none improves."""
+    na = best.size
+    dirs = np.concatenate([np.eye(na), -np.eye(na)])
+    if na > 1:
+        rng = np.random.default_rng(0)
+        extra = rng.normal(size=(2 * na, na))
+        dirs = np.concatenate([dirs, extra / np.linalg.norm(extra, axis=1, keepdims=True)])
+    centre, total, h = best.copy(), best_total, step
+    robot = problem.robot
+    lo, hi = robot.lower[robot.a], robot.upper[robot.a]
+    for _ in range(iterations):
+        cands = np.clip(centre[None, :] + h * dirs, lo, hi)
+        totals = problem.total(cands)
+        i = int(np.argmin(totals))
+        if totals[i] < total:
+            centre, total = cands[i], float(totals[i])
+        else:
+            h *= 0.5
+            if h < min_step:
+                break
+    return centre, total
+
+
+def check_limits(robot: UnderactuatedRobot, max_acc: Any) -> np.ndarray:
+    """Active acceleration limits (rad/s²): a scalar or one per active joint, positive, finite."""
+    try:
+        acc = np.asarray(max_acc, dtype=float).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"acceleration limit must be numbers, got {max_acc!r}") from exc
+    na = robot.a.size
+    if acc.size == 1:
+        acc = np.full(na, float(acc[0]))
+    if acc.size != na:
+        raise InputError(
+            f"give one acceleration limit or one per active joint ({na}: "
+            f"{', '.join(robot.active_names)}), got {acc.size}"
+        )
+    if not np.all(np.isfinite(acc)) or np.any(acc <= 0):
+        raise InputError(f"acceleration limits must be positive and finite, got {acc.tolist()}")
+    return acc
+
+
+def plan(
+    robot: UnderactuatedRobot,
+    start: Any,
+    goal: Any,
+    *,
+    max_acc: Any = PAPER_MAX_ACC,
+    integrator: Integrator | None = None,
+    span: float = np.pi,
+    step: float = np.pi / 180.0,
+    candidates: int = 256,
+    seed: int = 0,
+    refine: bool = True,
+    verify: bool = True,
+) -> Plan:
+    """Plan a rest-to-rest positioning from ``start`` to ``goal`` (Sec. 3).
+
+    Args:
+        robot: The manipulator with its passive joint.
+        start, goal: Joint angles (n,), rad, model order, passive joint included.
+        max_acc: Peak |θ̈_a| per active joint (scalar or (n-1,)), rad/s². Default 4π (Sec. 5).
+        integrator: :class:`~nonholo.integrate.RK4` (default, 256 steps) or
+            :class:`~nonholo.integrate.Adaptive`.
+        span, step: The one-active-joint search θ_a0 ± span at ``step`` (rad; paper: π, π/180).
+        candidates: Size of the Sobol set for several active joints.
+        seed: Seed of the Sobol set (deterministic for a given seed).
+        refine: Refine the best candidate to the local optimum of the total time.
+        verify: Compute the plan's checks (passive torque residual, independent simulation).
+
+    Raises:
+        InputError: bad angles or limits. NoPlanError: no posture meets the sign condition.
+    """
+    start = robot.check_angles(start, "start")
+    goal = robot.check_angles(goal, "goal")
+    if np.array_equal(start, goal):
+        raise InputError("start equals goal: the arm is already there, nothing to plan")
+    problem = Problem(robot, start, goal, check_limits(robot, max_acc),
+                      integrator if integrator is not None else RK4())
+    na = robot.a.size
+    if na == 1:
+        method = f"grid ±{span:.4g} rad at {step:.4g} rad"
+        cands = _grid_candidates(problem, span, step)
+    else:
+        method = f"sobol {candidates} in ±{span:.4g} rad (seed {seed})"
+        cands = _sobol_candidates(problem, candidates, span, seed)
+    totals = problem.total(cands)
+    feasible = int(np.isfinite(totals).sum())
+    if feasible == 0:
+        raise NoPlanError(
+            f"no intermediate posture among {len(cands)} ({method}) gives passive rates of the "
+            "same sign after Swing A and before Swing B (the sign condition of Sec. 3.2): "
+            "this goal cannot be reached with two swings from this start; try another start "
+            "or goal, or a wider search"
+        )
+    i = int(np.argmin(totals))
+    best, best_total = cands[i], float(totals[i])
+    total = best_total
+    if refine:
+        refine_fn = _refine_1d if na == 1 else _refine_nd
+        best, total = refine_fn(problem, best, best_total, step if na == 1 else 0.25 * span)
+    conn, path_a, path_b = problem.evaluate(best[None], table=True)
+    report = SearchReport(method=method, candidates=len(cands), feasible=feasible,
+                          best_grid_total=best_total, refined_total=float(conn.total[0]),
+                          evaluations=problem.evaluations)
+    result = Plan._build(problem, best, conn, path_a, path_b, report)
+    if verify:
+        result.verify()
+    return result
+
+
+def _spline(path: PassivePath) -> BPoly:
+    """Quintic Hermite interpolant of θ_p(s) through θ_p, dθ_p/ds, d²θ_p/ds² at the nodes."""
+    y = np.stack([path.theta[0], path.dtheta[0], path.ddtheta[0]], axis=-1)
+    return BPoly.from_derivatives(path.s, y)
+
+
+@dataclass(frozen=True)
+class Durations:
+    """Durations of the positioning, s."""
+
+    swing_a: float
+    free: float
+    swing_b: float
+
+    @property
+    def total(self) -> float:
+        return self.swing_a + self.free + self.swing_b
+
+
+@dataclass(frozen=True)
+class Samples:
+    """A plan (or a simulation) sampled at times ``t``: angles, rates, accelerations, torques.
+
+    Arrays are (m, n) in the model's joint order (rad, rad/s, rad/s², N m); ``phase`` is 0 for
+    Swing A, 1 for the free rotation, 2 for Swing B, 3 at rest after the goal.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray
+    tau: np.ndarray
+    phase: np.ndarray
+
+
+@dataclass(frozen=True)
+class Check:
+    """A plan's self-check: physics against physics.
+
+    Attributes:
+        residual_max: max |τ_p| along a dense sampling of the plan (N m): the passive joint's
+            torque from Pinocchio's RNEA on the planned θ, θ̇, θ̈; zero up to integrator error.
+        final_error: max over joints of |θ_sim(T) − θ_goal| (rad), where θ_sim comes from an
+            independent forward simulation (Pinocchio ABA, τ_p = 0, the plan's τ_a, DOP853).
+        final_rate: max over joints of |θ̇_sim(T)| (rad/s).
+    """
+
+    residual_max: float
+    final_error: float
+    final_rate: float
+
+
+@dataclass
+class Plan:
+    """A positioning plan (Sec. 3.2). Angles in rad, times in s, rates in rad/s.
+
+    The passive angle is continuous (unwrapped): it ends at ``goal_unwrapped`` =
+    goal + 2π·``turns``, the same configuration as the goal for a limitless revolute joint.
+    """
+
+    robot: UnderactuatedRobot
+    start: np.ndarray
+    goal: np.ndarray
+    intermediate: np.ndarray  # θ_am, (n-1,)
+    kappa_a: float
+    kappa_b: float
+    durations: Durations
+    passive_rate: float  # ω during the free rotation
+    turns: int
+    swing_a: Swing
+    swing_b: Swing
+    path_a: PassivePath  # s-table of Swing A (κ = 1)
+    path_b: PassivePath  # s-table of Swing B (κ = 1), not shifted by 2π·turns
+    max_acc: np.ndarray
+    integrator: Integrator
+    search: SearchReport
+    check: Check | None = None
+    _splines: tuple[BPoly, BPoly] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self._splines = (_spline(self.path_a), _spline(self.path_b))
+
+    @classmethod
+    def _build(cls, problem: Problem, mid: np.ndarray, conn: Connection, path_a: PassivePath,
+               path_b: PassivePath, report: SearchReport) -> Plan:
+        if not bool(conn.ok[0]):  # pragma: no cover - the search only returns feasible ones
+            raise NoPlanError("the refined intermediate posture does not meet the sign condition")
+        sw_a, sw_b = problem.swings(mid[None])
+        return cls(
+            robot=problem.robot, start=problem.start, goal=problem.goal, intermediate=mid.copy(),
+            kappa_a=float(conn.kappa_a[0]), kappa_b=float(conn.kappa_b[0]),
+            durations=Durations(float(conn.swing_a[0]), float(conn.free[0]),
+                                float(conn.swing_b[0])),
+            passive_rate=float(conn.kappa_a[0] * conn.rate_pA[0]), turns=int(conn.turns[0]),
+            swing_a=Swing(sw_a.start[0], sw_a.end[0], problem.profile),
+            swing_b=Swing(sw_b.start[0], sw_b.end[0], problem.profile),
+            path_a=path_a, path_b=path_b, max_acc=problem.max_acc,
+            integrator=problem.integrator, search=report,
+        )
+
+    @property
+    def goal_unwrapped(self) -> np.ndarray:
+        """The goal with the passive angle shifted by 2π·turns: where the samples end."""
+        g = self.goal.copy()
+        g[self.robot.p] += TWO_PI * self.turns
+        return g
+
+    @property
+    def theta_pA(self) -> float:
+        """Passive angle at the end of Swing A (Eq. 9)."""
+        return float(self.path_a.theta[0, -1])
+
+    @property
+    def theta_pB(self) -> float:
+        """Passive angle at the start of Swing B (Eq. 10)."""
+        return float(self.path_b.theta[0, 0])
+
+    def sample(self, t: np.ndarray | float) -> Samples:
+        """θ, θ̇, θ̈ and the active torques (RNEA, with the model's gravity) at times ``t`` (s).
+
+        Before 0 the arm rests at the start; after the total time, at the goal.
+        """
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        r = self.robot
+        d = self.durations
+        t1, t2, t3 = d.swing_a, d.swing_a + d.free, d.total
+        phase = np.select([t < t1, t < t2, t < t3], [0, 1, 2], 3)
+        m = t.size
+        na = r.a.size
+        th_a, dth_a, ddth_a = np.empty((m, na)), np.zeros((m, na)), np.zeros((m, na))
+        th_p, dth_p, ddth_p = np.empty(m), np.zeros(m), np.zeros(m)
+        shift = TWO_PI * self.turns
+        for ph, swing, kappa, t0, spl, off in (
+            (0, self.swing_a, self.kappa_a, 0.0, self._splines[0], 0.0),
+            (2, self.swing_b, self.kappa_b, t2, self._splines[1], shift),
+        ):
+            sel = phase == ph
+            if ph == 0:
+                sel |= t < 0
+            s = np.clip(kappa * (t[sel] - t0), 0.0, 1.0)
+            moving = (t[sel] >= t0)
+            dd = swing.delta
+            th_a[sel] = swing.start + np.outer(swing.profile.f(s), dd)
+            dth_a[sel] = kappa * np.outer(swing.profile.df(s) * moving, dd)
+            ddth_a[sel] = kappa**2 * np.outer(swing.profile.ddf(s) * moving, dd)
+            th_p[sel] = spl(s) + off
+            dth_p[sel] = kappa * spl(s, 1) * moving
+            ddth_p[sel] = kappa**2 * spl(s, 2) * moving
+        free = phase == 1
+        th_a[free] = self.intermediate
+        th_p[free] = self.theta_pA + self.passive_rate * (t[free] - t1)
+        dth_p[free] = self.passive_rate
+        rest = phase == 3
+        th_a[rest] = self.goal[r.a]
+        th_p[rest] = self.goal_unwrapped[r.p]
+        q, dq, ddq = r.join(th_a, th_p), r.join(dth_a, dth_p), r.join(ddth_a, ddth_p)
+        tau = r.rnea(q, dq, ddq)
+        tau[:, r.p] = 0.0  # the passive joint has no actuator; its residual is checked apart
+        return Samples(t=t, q=q, dq=dq, ddq=ddq, tau=tau, phase=phase.astype(int))
+
+    def sample_rate(self, rate: float = 1000.0) -> Samples:
+        """Samples at ``rate`` Hz from 0 to the total time inclusive."""
+        T = self.durations.total
+        m = int(np.floor(T * rate + 1e-9)) + 1
+        t = np.arange(m) / rate
+        if t[-1] < T:
+            t = np.append(t, T)
+        return self.sample(t)
+
+    def passive_residual(self, points_per_second: float = 2000.0) -> float:
+        """max |τ_p| (N m) by RNEA on the planned θ, θ̇, θ̈ along a dense sampling."""
+        smp = self.sample_rate(points_per_second)
+        tau = self.robot.rnea(smp.q, smp.dq, smp.ddq)
+        return float(np.abs(tau[:, self.robot.p]).max())
+
+    def verify(self) -> Check:
+        """Compute and store :class:`Check` (residual and an independent simulation)."""
+        from .simulate import simulate_open_loop
+
+        sim = simulate_open_loop(self)
+        err = np.abs(sim.q[-1] - self.goal_unwrapped)
+        self.check = Check(
+            residual_max=self.passive_residual(),
+            final_error=float(err.max()),
+            final_rate=float(np.abs(sim.dq[-1]).max()),
+        )
+        return self.check
+
+    def summary(self) -> dict[str, Any]:
+        """The plan as plain data (the CLI's ``--json``)."""
+        d = self.durations
+        out: dict[str, Any] = {
+            "robot": self.robot.name,
+            "joints": self.robot.joint_names,
+            "passive": self.robot.passive_name,
+            "start": self.start.tolist(),
+            "goal": self.goal.tolist(),
+            "intermediate": self.intermediate.tolist(),
+            "durations": {"swing_a": d.swing_a, "free": d.free, "swing_b": d.swing_b,
+                          "total": d.total},
+            "kappa": {"a": self.kappa_a, "b": self.kappa_b},
+            "passive_rate": self.passive_rate,
+            "turns": self.turns,
+            "search": {"method": self.search.method, "candidates": self.search.candidates,
+                       "feasible": self.search.feasible,
+                       "best_grid_total": self.search.best_grid_total,
+                       "evaluations": self.search.evaluations},
+        }
+        if self.check is not None:
+            out["check"] = {"residual_max": self.check.residual_max,
+                            "final_error": self.check.final_error,
+                            "final_rate": self.check.final_rate}
+        return out

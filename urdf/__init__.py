@@ -1,0 +1,1 @@
+"""Robot descriptions shipped with nonholo (installed as the package data ``nonholo.urdf``)."""

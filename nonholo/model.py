@@ -151,9 +151,13 @@ class UnderactuatedRobot:
                 f"passive joint '{passive}' is {self.kinds[self.p]}; the method needs a revolute "
                 "passive joint (Sec. 2): choose a revolute or continuous joint"
             )
-        lower = np.where(self.continuous, -np.inf, self.model.lowerPositionLimit[self._v_to_q()])
-        upper = np.where(self.continuous, np.inf, self.model.upperPositionLimit[self._v_to_q()])
-        #: Position limits per joint (θ units); ±inf where the URDF gives none.
+        lower = self.model.lowerPositionLimit[self._v_to_q()]
+        upper = self.model.upperPositionLimit[self._v_to_q()]
+        # Continuous joints have no limits; exporters write lower = upper (often 0) for none.
+        unbounded = self.continuous | ~(lower < upper)
+        lower = np.where(unbounded, -np.inf, lower)
+        upper = np.where(unbounded, np.inf, upper)
+        #: Position limits per joint (θ units); ±inf where the URDF gives none (or lower >= upper).
         self.lower = lower
         self.upper = upper
         self._pools: dict[int, pin.ModelPool] = {}

@@ -1,0 +1,96 @@
+"""Sec. 2: the model layer against the paper's closed-form 2-axis dynamics and against Pinocchio."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import nonholo
+
+L, LAM, M2, L2 = 0.3, 0.2, 1.0, 0.15  # planar_2r: link 1 length, λ, link-2 mass and CoM distance
+
+
+def test_eq29_passive_dynamics_at_random_states(planar_2r):
+    """Pinocchio's Eq. 4 on planar_2r equals Eq. 29: (L cos θp + λ) θ̈a + λ θ̈p + L sin θp θ̇a² = 0."""
+    rng = np.random.default_rng(7)
+    th = rng.uniform(-np.pi, np.pi, size=(50, 2))
+    dth = rng.normal(scale=3.0, size=(50, 2))
+    dda = rng.normal(scale=10.0, size=(50, 1))
+    got = planar_2r.passive_acceleration(th, dth, dda)
+    want = -((L * np.cos(th[:, 1]) + LAM) * dda[:, 0] + L * np.sin(th[:, 1]) * dth[:, 0] ** 2) / LAM
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+
+
+def test_partition_blocks_match_eq29(planar_2r):
+    """Eq. 29 is the passive row of Eq. 2 divided by m l."""
+    rng = np.random.default_rng(3)
+    for _ in range(10):
+        th, dth = rng.uniform(-np.pi, np.pi, 2), rng.normal(size=2)
+        blk = planar_2r.partition(th, dth)
+        ml = M2 * L2
+        assert blk.m_pa[0] == pytest.approx(ml * (L * np.cos(th[1]) + LAM), abs=1e-12)
+        assert blk.m_pp == pytest.approx(ml * LAM, abs=1e-12)
+        assert blk.b_p == pytest.approx(ml * L * np.sin(th[1]) * dth[0] ** 2, abs=1e-12)
+        M = planar_2r.mass_matrix(th)
+        np.testing.assert_allclose(M, M.T)
+        assert np.all(np.linalg.eigvalsh(M) > 0)
+
+
+def test_continuous_joints_have_two_coordinates(planar_2r):
+    assert planar_2r.model.nq == 4 and planar_2r.model.nv == 2
+    th = np.array([[0.3, -2.0], [np.pi - 1e-9, 3 * np.pi / 2]])
+    q = planar_2r.configuration(th)
+    assert q.shape == (4, 2)
+    np.testing.assert_allclose(q[:, 0], [np.cos(0.3), np.sin(0.3), np.cos(-2.0), np.sin(-2.0)])
+    back = planar_2r.angles(q)
+    np.testing.assert_allclose(np.angle(np.exp(1j * (back - th))), 0.0, atol=1e-12)
+    np.testing.assert_allclose(planar_2r.angles(planar_2r.configuration(th[0])), th[0])
+
+
+@pytest.fixture(scope="module")
+def ur5_elbow() -> nonholo.UnderactuatedRobot:
+    return nonholo.load("ur5", passive="elbow_joint", gravity=False)
+
+
+def test_eq4_gives_zero_passive_torque_on_ur5(ur5_elbow):
+    """n-DOF, passive joint in the middle: θ̈_p of Eq. 4 makes RNEA's passive torque vanish,
+    and ABA with that torque gives back the same accelerations."""
+    r = ur5_elbow
+    assert r.p == 2 and list(r.a) == [0, 1, 3, 4, 5]
+    rng = np.random.default_rng(11)
+    th = rng.uniform(-np.pi, np.pi, size=(20, 6))
+    dth = rng.normal(size=(20, 6))
+    dda = rng.normal(size=(20, 5))
+    ddp = r.passive_acceleration(th, dth, dda)
+    dd = r.join(dda, ddp)
+    tau = r.rnea(th, dth, dd)
+    assert np.abs(tau[:, r.p]).max() < 1e-10
+    for k in range(20):
+        np.testing.assert_allclose(r.forward_dynamics(th[k], dth[k], tau[k]), dd[k], atol=1e-8)
+
+
+def test_batched_rnea_equals_scalar_pinocchio(ur5_elbow):
+    r = ur5_elbow
+    rng = np.random.default_rng(5)
+    th, dth, dd = (rng.normal(size=(7, 6)) for _ in range(3))
+    got = r.rnea(th, dth, dd)
+    data = r.model.createData()
+    for k in range(7):
+        want = pin.rnea(r.model, data, r.configuration(th[k]), dth[k], dd[k])
+        np.testing.assert_allclose(got[k], want, atol=1e-12)
+
+
+def test_gravity_on_active_joints_only_is_allowed():
+    """double_pendulum: joint axes along x, gravity along -z acts on both joints; with joint1
+    passive it is refused, and the refusal goes once gravity is switched off."""
+    with pytest.raises(nonholo.GravityOnPassiveError, match="joint2"):
+        nonholo.load("double_pendulum", passive="joint2")
+    arm = nonholo.load("double_pendulum", passive="joint2", gravity=False)
+    assert not arm.gravity
+
+
+def test_horizontal_arm_keeps_gravity_on_active_torques(planar_2r):
+    """planar_2r is horizontal: gravity (along -z) is on, but exerts no torque on either joint."""
+    assert planar_2r.gravity
+    np.testing.assert_allclose(planar_2r.gravity_torque(np.array([0.4, -1.0])), 0.0, atol=1e-12)

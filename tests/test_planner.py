@@ -1,0 +1,117 @@
+"""Sec. 3.2 on the paper's example (Fig. 5): its printed numbers, and physics checks of the plan."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import nonholo
+from nonholo.cli import PAPER_FIG5, PAPER_GOAL, PAPER_START
+from nonholo.planner import connect
+
+
+def test_paper_search_reproduces_fig5(paper_plan_grid):
+    """θ_am −0.541 rad; Swing A, free rotation, Swing B 0.520, 0.018, 2.077 s; total 2.615 s."""
+    p = paper_plan_grid
+    assert p.intermediate[0] == pytest.approx(PAPER_FIG5["intermediate"], abs=0.01)
+    assert p.durations.swing_a == pytest.approx(PAPER_FIG5["swing_a"], abs=0.01)
+    assert p.durations.free == pytest.approx(PAPER_FIG5["free"], abs=0.01)
+    assert p.durations.swing_b == pytest.approx(PAPER_FIG5["swing_b"], abs=0.01)
+    assert p.durations.total == pytest.approx(PAPER_FIG5["total"], abs=0.01)
+    assert p.search.candidates == 360  # θ_a0 ± π at π/180, θ_a0 itself excluded
+
+
+def test_refinement_never_loses_to_the_grid(paper_plan, paper_plan_grid):
+    assert paper_plan.durations.total <= paper_plan_grid.durations.total + 1e-12
+    assert paper_plan.search.best_grid_total == pytest.approx(paper_plan_grid.durations.total)
+    # the refined optimum stays in the paper's neighbourhood
+    assert paper_plan.intermediate[0] == pytest.approx(PAPER_FIG5["intermediate"], abs=0.01)
+    assert paper_plan.durations.swing_b == pytest.approx(PAPER_FIG5["swing_b"], abs=0.01)
+
+
+@pytest.mark.parametrize("which", ["paper_plan", "paper_plan_grid"])
+def test_independent_simulation_lands_on_goal(which, request):
+    p = request.getfixturevalue(which)
+    c = p.check
+    assert c is not None
+    assert c.final_error < 1e-4, c  # passive joint included
+    assert c.final_rate < 1e-3, c  # and at rest
+    assert c.residual_max < 1e-5, c  # passive torque zero up to integrator error (N m)
+
+
+def test_independent_simulation_with_a_wrong_plan_misses():
+    """The check has teeth: a plan whose Swing B is time-scaled wrongly ends far from the goal."""
+    arm = nonholo.load("planar_2r", passive="joint2")
+    p = nonholo.plan(arm, PAPER_START, PAPER_GOAL, refine=False, verify=False)
+    p.kappa_b *= 1.05  # breaks Eq. 11
+    p.durations = nonholo.Durations(p.durations.swing_a, p.durations.free,
+                                    1.0 / p.kappa_b)
+    c = p.verify()
+    assert c.final_error > 1e-3 or c.final_rate > 1e-2
+
+
+def test_time_scaling_connection_eq11(paper_plan):
+    """κ_A/κ_B = θ̇_pB/θ̇_pA at κ = 1 (Eq. 11); the passive rate is continuous across the pause."""
+    p = paper_plan
+    rate_a = p.path_a.dtheta[0, -1]
+    rate_b = p.path_b.dtheta[0, 0]
+    assert p.kappa_a / p.kappa_b == pytest.approx(rate_b / rate_a, rel=1e-12)
+    assert p.passive_rate == pytest.approx(p.kappa_a * rate_a, rel=1e-12)
+    assert p.passive_rate == pytest.approx(p.kappa_b * rate_b, rel=1e-12)
+    eps = 1e-7
+    t1, t2 = p.durations.swing_a, p.durations.swing_a + p.durations.free
+    for t in (t1, t2):
+        s = p.sample([t - eps, t + eps])
+        np.testing.assert_allclose(s.q[0], s.q[1], atol=1e-5)
+        np.testing.assert_allclose(s.dq[0], s.dq[1], atol=1e-5)
+
+
+def test_acceleration_limit_reached_by_one_swing_only(paper_plan):
+    p = paper_plan
+    smp = p.sample_rate(20000.0)
+    acc = np.abs(smp.ddq[:, p.robot.a[0]])
+    limit = 4 * np.pi
+    assert acc.max() <= limit * (1 + 1e-9)
+    peak_a = acc[smp.phase == 0].max()
+    peak_b = acc[smp.phase == 2].max()
+    assert max(peak_a, peak_b) == pytest.approx(limit, rel=1e-4)
+    assert min(peak_a, peak_b) < limit
+
+
+def test_samples_start_and_end_at_rest(paper_plan):
+    p = paper_plan
+    smp = p.sample_rate(1000.0)
+    np.testing.assert_allclose(smp.q[0], p.start, atol=1e-12)
+    np.testing.assert_allclose(smp.q[-1], p.goal_unwrapped, atol=1e-7)
+    assert np.abs(smp.dq[[0, -1]]).max() < 1e-6
+    assert smp.t[-1] == pytest.approx(p.durations.total)
+    assert np.allclose(np.diff(smp.t)[:-1], 1e-3)
+    # torques: none on the passive joint, RNEA on the active one
+    assert np.all(smp.tau[:, p.robot.p] == 0.0)
+    want = p.robot.rnea(smp.q, smp.dq, smp.ddq)[:, p.robot.a]
+    np.testing.assert_allclose(smp.tau[:, p.robot.a], want)
+
+
+def test_adaptive_integrator_agrees_with_rk4(planar_2r, paper_plan):
+    p = nonholo.plan(planar_2r, PAPER_START, PAPER_GOAL,
+                     integrator=nonholo.Adaptive(rtol=1e-9, atol=1e-11))
+    assert p.intermediate[0] == pytest.approx(paper_plan.intermediate[0], abs=1e-4)
+    assert p.durations.total == pytest.approx(paper_plan.durations.total, abs=1e-4)
+    assert p.check is not None and p.check.final_error < 1e-4 and p.check.final_rate < 1e-3
+    assert p.search.evaluations < paper_plan.search.evaluations
+
+
+def test_connect_applies_sign_condition_and_pause():
+    # candidate 0: same signs; 1: opposite signs; 2: zero rate after Swing A
+    c = connect(
+        theta_pA=np.array([0.0, 0.0, 0.0]), rate_pA=np.array([1.0, 1.0, 0.0]),
+        theta_pB=np.array([-0.5, 1.0, 1.0]), rate_pB=np.array([2.0, -1.0, 1.0]),
+        kappa_a_max=np.array([1.0, 1.0, 1.0]), kappa_b_max=np.array([1.0, 1.0, 1.0]),
+    )
+    assert c.ok.tolist() == [True, False, False]
+    # κ_A/κ_B = 2 (Eq. 11); κ_A limited to 1, so κ_B = 0.5
+    assert c.kappa_a[0] == pytest.approx(1.0) and c.kappa_b[0] == pytest.approx(0.5)
+    # ω = 1 rad/s; θ_pB is behind θ_pA, so the joint turns 2π − 0.5 rad first
+    assert c.free[0] == pytest.approx(2 * np.pi - 0.5)
+    assert c.turns[0] == 1
+    assert np.isinf(c.total[1]) and np.isinf(c.total[2])

@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 from scipy.integrate import solve_ivp
 
 from .errors import InputError
@@ -73,17 +74,74 @@ class PassivePath:
     evaluations: int
 
 
+class Eq8:
+    """Eq. 8 for a batch of B swings, with the buffers of its batched Pinocchio call kept.
+
+    Calling it at (s, θ_p, dθ_p/ds), each (B,), returns d²θ_p/ds² (B,) by one
+    ``rneaInParallel`` call of 2B items on the gravity-free model: the first B give
+    m_pa d²θ_a/ds² + b_p (with d²θ_p/ds² = 0), the last B the column M e_p, hence m_pp.
+    This is Eq. 4 in s; with the path coordinate of Eq. 12–15 it reads
+    d²θ_p/ds² = −m_p⁻¹ (m_a d²x_a/ds² + b), since m_pa d²θ_a/ds² = m_a x'' + m_pa g'' x'².
+    """
+
+    def __init__(self, robot: UnderactuatedRobot, swing: Swing) -> None:
+        self.robot = robot
+        start = np.atleast_2d(swing.start)
+        self.B = B = start.shape[0]
+        self.start = np.ascontiguousarray(start.T)  # (n-1, B)
+        self.delta = np.ascontiguousarray(np.atleast_2d(swing.delta).T)
+        self.profile = swing.profile
+        n, nq = robot.n, robot.model.nq
+        self.th = np.empty((n, B))
+        self.q = np.zeros((nq, 2 * B), order="F")
+        self.v = np.zeros((n, 2 * B), order="F")
+        self.a = np.zeros((n, 2 * B), order="F")
+        self.a[robot.p, B:] = 1.0
+        self.tau = np.empty((n, 2 * B), order="F")
+        self.pool = robot._pool(False)
+        self.calls = 0
+        # Basic (slice) indexing where the index sets are contiguous: this is the hot path.
+        self._a = _as_index(robot.a)
+        self._plain, self._plain_q = _as_index(robot._plain), _as_index(robot._plain_q)
+        self._circ = _as_index(robot._circ)
+        self._cos_q, self._sin_q = _as_index(robot._circ_q), _as_index(robot._circ_q + 1)
+        self._has_plain, self._has_circ = robot._plain.size > 0, robot._circ.size > 0
+
+    def __call__(self, s: float, theta_p: np.ndarray, dtheta_p: np.ndarray) -> np.ndarray:
+        r, B = self.robot, self.B
+        f, df, ddf = self.profile.at(s)
+        self.calls += 1
+        th = self.th
+        th[self._a] = self.start + self.delta * f
+        th[r.p] = theta_p
+        q = self.q
+        if self._has_plain:
+            q[self._plain_q, :B] = th[self._plain]
+        if self._has_circ:
+            c = th[self._circ]
+            q[self._cos_q, :B] = np.cos(c)
+            q[self._sin_q, :B] = np.sin(c)
+        q[:, B:] = q[:, :B]
+        self.v[self._a, :B] = self.delta * df
+        self.v[r.p, :B] = dtheta_p
+        self.a[self._a, :B] = self.delta * ddf
+        pin.rneaInParallel(1, self.pool, q, self.v, self.a, self.tau)
+        tp = self.tau[r.p]
+        return -tp[:B] / tp[B:]
+
+
+def _as_index(idx: np.ndarray) -> slice | np.ndarray:
+    """A slice for a contiguous increasing index set (cheaper to apply), else the array."""
+    idx = np.asarray(idx)
+    if idx.size and np.all(np.diff(idx) == 1):
+        return slice(int(idx[0]), int(idx[-1]) + 1)
+    return idx
+
+
 def eq8(robot: UnderactuatedRobot, swing: Swing, s: float, theta_p: np.ndarray,
         dtheta_p: np.ndarray) -> np.ndarray:
     """d²θ_p/ds² by Eq. 8 for a batch of swings at one s: (B,) in, (B,) out."""
-    th_a, dth_a, ddth_a = swing.active(s)
-    B = theta_p.shape[0]
-    th_a = np.broadcast_to(th_a, (B, th_a.shape[-1]))
-    dth_a = np.broadcast_to(dth_a, (B, dth_a.shape[-1]))
-    ddth_a = np.broadcast_to(ddth_a, (B, ddth_a.shape[-1]))
-    return robot.passive_acceleration(
-        robot.join(th_a, theta_p), robot.join(dth_a, dtheta_p), ddth_a
-    )
+    return Eq8(robot, swing)(s, np.asarray(theta_p, float), np.asarray(dtheta_p, float))
 
 
 def integrate_swing(
@@ -113,6 +171,7 @@ def integrate_swing(
     th0 = np.broadcast_to(np.asarray(theta_rest, dtype=float), (B,)).copy()
     dth0 = np.zeros(B)
     s0, s1 = (1.0, 0.0) if backward else (0.0, 1.0)
+    rhs = Eq8(robot, swing)
 
     if isinstance(integrator, RK4):
         N = int(integrator.steps)
@@ -125,18 +184,18 @@ def integrate_swing(
         y, v = th0, dth0
         for k in range(N):
             s = nodes[k]
-            a1 = eq8(robot, swing, s, y, v)
+            a1 = rhs(s, y, v)
             ddth[:, k] = a1
             y2, v2 = y + 0.5 * h * v, v + 0.5 * h * a1
-            a2 = eq8(robot, swing, s + 0.5 * h, y2, v2)
+            a2 = rhs(s + 0.5 * h, y2, v2)
             y3, v3 = y + 0.5 * h * v2, v + 0.5 * h * a2
-            a3 = eq8(robot, swing, s + 0.5 * h, y3, v3)
+            a3 = rhs(s + 0.5 * h, y3, v3)
             y4, v4 = y + h * v3, v + h * a3
-            a4 = eq8(robot, swing, s + h, y4, v4)
+            a4 = rhs(s + h, y4, v4)
             y = y + h / 6.0 * (v + 2 * v2 + 2 * v3 + v4)
             v = v + h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
             th[:, k + 1], dth[:, k + 1] = y, v
-        ddth[:, N] = eq8(robot, swing, nodes[N], y, v)
+        ddth[:, N] = rhs(nodes[N], y, v)
         evaluations = (4 * N + 1) * B
     elif isinstance(integrator, Adaptive):
         calls = 0
@@ -145,7 +204,7 @@ def integrate_swing(
             nonlocal calls
             calls += 1
             y, v = yv[:B], yv[B:]
-            return np.concatenate([v, eq8(robot, swing, s, y, v)])
+            return np.concatenate([v, rhs(s, y, v)])
 
         m = int(integrator.table_points) if table else 2
         nodes = np.linspace(s0, s1, max(m, 2))
@@ -156,9 +215,8 @@ def integrate_swing(
         if not sol.success:  # pragma: no cover - DOP853 on a smooth ODE
             raise RuntimeError(f"Eq. 8 integration failed: {sol.message}")
         th, dth = sol.y[:B], sol.y[B:]
-        ddth = np.column_stack([eq8(robot, swing, s, th[:, k], dth[:, k])
-                                for k, s in enumerate(nodes)])
-        evaluations = (calls + len(nodes)) * B
+        ddth = np.column_stack([rhs(s, th[:, k], dth[:, k]) for k, s in enumerate(nodes)])
+        evaluations = rhs.calls * B
     else:
         raise TypeError(f"unknown integrator {integrator!r}")
 

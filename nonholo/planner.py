@@ -192,30 +192,45 @@ def _refine_1d(problem: Problem, best: np.ndarray, best_total: float, step: floa
     return centre, total
 
 
-def _refine_nd(problem: Problem, best: np.ndarray, best_total: float, step: float,
-               iterations: int = 40, min_step: float = 1e-4) -> tuple[np.ndarray, float]:
-    """Batched compass search: every iteration evaluates ±h along each joint and the
-    diagonals in one batch, moves to the best improvement, halves h when none improves."""
-    na = best.size
-    dirs = np.concatenate([np.eye(na), -np.eye(na)])
-    if na > 1:
-        rng = np.random.default_rng(0)
-        extra = rng.normal(size=(2 * na, na))
-        dirs = np.concatenate([dirs, extra / np.linalg.norm(extra, axis=1, keepdims=True)])
-    centre, total, h = best.copy(), best_total, step
+def _refine_nd(problem: Problem, starts: np.ndarray, start_totals: np.ndarray, step: float,
+               iterations: int = 30, min_step: float = 1e-4, seed: int = 0,
+               ) -> tuple[np.ndarray, float]:
+    """Batched multi-start, multi-scale pattern search for several active joints.
+
+    Every start keeps a step h. Each iteration evaluates, for every start still running and
+    all in one batch, ±h along each joint and 2(n-1) fresh random unit directions, each at the
+    lengths h, h/3 and h/9. A start moves to its best improvement and sets h to twice the
+    length that found it (at most ``step``); when nothing improves, h /= 27. A start stops when
+    h < ``min_step`` (rad). Returns the best posture found: never worse than the best start.
+    """
+    k, na = starts.shape
+    rng = np.random.default_rng(seed)
     robot = problem.robot
     lo, hi = robot.lower[robot.a], robot.upper[robot.a]
+    scales = np.array([1.0, 1.0 / 3.0, 1.0 / 9.0])
+    centres, totals = starts.copy(), start_totals.astype(float).copy()
+    h = np.full(k, step)
     for _ in range(iterations):
-        cands = np.clip(centre[None, :] + h * dirs, lo, hi)
-        totals = problem.total(cands)
-        i = int(np.argmin(totals))
-        if totals[i] < total:
-            centre, total = cands[i], float(totals[i])
-        else:
-            h *= 0.5
-            if h < min_step:
-                break
-    return centre, total
+        running = np.flatnonzero(h >= min_step)
+        if running.size == 0:
+            break
+        extra = rng.normal(size=(2 * na, na))
+        dirs = np.concatenate([np.eye(na), -np.eye(na),
+                               extra / np.linalg.norm(extra, axis=1, keepdims=True)])
+        m = 3 * len(dirs)
+        unit = np.tile(dirs, (3, 1))
+        lengths = h[running][:, None] * np.repeat(scales, len(dirs))[None, :]  # (r, m)
+        cands = np.clip(centres[running][:, None, :] + lengths[..., None] * unit[None], lo, hi)
+        got = problem.total(cands.reshape(-1, na)).reshape(running.size, m)
+        best = np.argmin(got, axis=1)
+        for j, i in enumerate(running):
+            if got[j, best[j]] < totals[i]:
+                centres[i], totals[i] = cands[j, best[j]], got[j, best[j]]
+                h[i] = min(step, 2.0 * lengths[j, best[j]])
+            else:
+                h[i] /= 27.0
+    i = int(np.argmin(totals))
+    return centres[i], float(totals[i])
 
 
 def check_limits(robot: UnderactuatedRobot, max_acc: Any) -> np.ndarray:
@@ -248,6 +263,7 @@ def plan(
     step: float = np.pi / 180.0,
     candidates: int = 256,
     seed: int = 0,
+    starts: int = 2,
     refine: bool = True,
     verify: bool = True,
 ) -> Plan:
@@ -261,7 +277,8 @@ def plan(
             :class:`~nonholo.integrate.Adaptive`.
         span, step: The one-active-joint search θ_a0 ± span at ``step`` (rad; paper: π, π/180).
         candidates: Size of the Sobol set for several active joints.
-        seed: Seed of the Sobol set (deterministic for a given seed).
+        seed: Seed of the Sobol set and of the refinement (deterministic for a given seed).
+        starts: Number of best Sobol candidates refined (together, in one batch).
         refine: Refine the best candidate to the local optimum of the total time.
         verify: Compute the plan's checks (passive torque residual, independent simulation).
 
@@ -294,8 +311,12 @@ def plan(
     best, best_total = cands[i], float(totals[i])
     total = best_total
     if refine:
-        refine_fn = _refine_1d if na == 1 else _refine_nd
-        best, total = refine_fn(problem, best, best_total, step if na == 1 else 0.25 * span)
+        if na == 1:
+            best, total = _refine_1d(problem, best, best_total, step)
+        else:
+            order = np.argsort(totals)[: min(starts, feasible)]
+            best, total = _refine_nd(problem, cands[order], totals[order], 0.125 * span,
+                                     seed=seed)
     conn, path_a, path_b = problem.evaluate(best[None], table=True)
     report = SearchReport(method=method, candidates=len(cands), feasible=feasible,
                           best_grid_total=best_total, refined_total=float(conn.total[0]),

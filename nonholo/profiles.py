@@ -8,6 +8,7 @@ a bound on κ; ``peak_df`` (max |f'|) does the same for a velocity limit.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -28,6 +29,10 @@ class Profile(Protocol):
     def df(self, s: np.ndarray | float) -> np.ndarray: ...
 
     def ddf(self, s: np.ndarray | float) -> np.ndarray: ...
+
+    def at(self, s: float) -> tuple[float, float, float]:
+        """f, f', f'' at one s (floats): the integrators' hot path."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -50,6 +55,11 @@ class Cycloid:
 
     def ddf(self, s: np.ndarray | float) -> np.ndarray:
         return TWO_PI * np.sin(TWO_PI * np.asarray(s, dtype=float))
+
+    def at(self, s: float) -> tuple[float, float, float]:
+        w = TWO_PI * s
+        sw = math.sin(w)
+        return s - sw / TWO_PI, 1.0 - math.cos(w), TWO_PI * sw
 
 
 CYCLOID = Cycloid()

@@ -115,3 +115,16 @@ def test_connect_applies_sign_condition_and_pause():
     assert c.free[0] == pytest.approx(2 * np.pi - 0.5)
     assert c.turns[0] == 1
     assert np.isinf(c.total[1]) and np.isinf(c.total[2])
+
+
+def test_planar_3r_plan_lands_on_goal():
+    """Two active joints: Sobol search and batched refinement; independent simulation lands."""
+    arm = nonholo.load("planar_3r")  # joint3 passive, declared by effort="0" in the URDF
+    assert arm.passive_name == "joint3"
+    p = nonholo.plan(arm, [0.0, 0.0, 0.0], [0.6, -0.4, 1.2])
+    assert p.durations.total <= p.search.best_grid_total
+    assert p.check is not None
+    assert p.check.final_error < 1e-4 and p.check.final_rate < 1e-3, p.check
+    assert p.check.residual_max < 1e-5
+    smp = p.sample_rate(5000.0)
+    assert np.abs(smp.ddq[:, arm.a]).max() <= 4 * np.pi * (1 + 1e-9)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 import time
 from collections.abc import Sequence
@@ -33,7 +34,14 @@ PAPER_FIG5 = {"intermediate": -0.541, "swing_a": 0.520, "free": 0.018, "swing_b"
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse with a one-line error message and exit code 2."""
+    """argparse with a one-line error message and exit code 2, which reads -1e-3 and -inf as
+    numbers (argparse alone takes them for options)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(
+            r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infinity|nan)$", re.IGNORECASE
+        )
 
     def error(self, message: str) -> NoReturn:
         sys.stderr.write(f"{self.prog}: error: {message}\n")

@@ -78,6 +78,7 @@ class UnderactuatedRobot:
         name: A label for messages and outputs.
         urdf_path: The URDF the model came from, for viewers.
         package_dirs: Folders in which ``package://`` mesh paths resolve, for viewers.
+        locked: The joints already locked out of ``model`` (for reports only).
 
     Raises:
         UnsupportedRobotError: a joint with more (or fewer) than one degree of freedom.
@@ -95,8 +96,11 @@ class UnderactuatedRobot:
         name: str | None = None,
         urdf_path: str | Path | None = None,
         package_dirs: tuple[str, ...] = (),
+        locked: dict[str, float] | None = None,
     ) -> None:
         self.name = name or model.name
+        #: Joints fixed by ``buildReducedModel`` (name -> value), for reports.
+        self.locked = dict(locked or {})
         self.urdf_path = None if urdf_path is None else Path(urdf_path)
         self.package_dirs = tuple(package_dirs)
         self.model = pin.Model(model)
@@ -160,6 +164,12 @@ class UnderactuatedRobot:
         #: Position limits per joint (θ units); ±inf where the URDF gives none (or lower >= upper).
         self.lower = lower
         self.upper = upper
+        vel = np.asarray(self.model.velocityLimit, dtype=float).copy()
+        eff = np.asarray(self.model.effortLimit, dtype=float).copy()
+        #: Velocity limits per joint (rad/s or m/s); inf where the URDF gives none (or 0).
+        self.velocity_limit = np.where(vel > 0, vel, np.inf)
+        #: Torque limits per joint (N m or N) from the URDF effort; inf where none (or 0).
+        self.effort_limit = np.where(eff > 0, eff, np.inf)
         self._pools: dict[int, pin.ModelPool] = {}
         self._check_method_applies()
 
@@ -207,9 +217,10 @@ class UnderactuatedRobot:
         except (TypeError, ValueError) as exc:
             raise InputError(f"{what}: expected {self.n} numbers, got {theta!r}") from exc
         if arr.shape != (self.n,):
+            got = f"{arr.size}" if arr.ndim == 1 else f"an array of shape {arr.shape}"
             raise InputError(
                 f"{what}: expected {self.n} angles (one per joint: {', '.join(self.joint_names)}), "
-                f"got {arr.size}"
+                f"got {got}"
             )
         if not np.all(np.isfinite(arr)):
             raise InputError(f"{what}: angles must be finite numbers, got {arr.tolist()}")

@@ -8,11 +8,17 @@ Pinocchio sees it.
 
 from __future__ import annotations
 
+import contextlib
 import importlib.resources
+import os
+import sys
+import tempfile
 import xml.etree.ElementTree as ET
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import pinocchio as pin
 
 from .errors import InputError, RobotLoadError, UnsupportedRobotError
@@ -78,6 +84,18 @@ def read_urdf(path: str | Path) -> UrdfInfo:
     except Exception as exc:  # yourdfpy raises many kinds on bad files
         raise RobotLoadError(f"{path} is not a valid URDF: {exc}") from exc
     joints = urdf.robot.joints
+    links = [link.name for link in urdf.robot.links]
+    for kind, names in (("link", links), ("joint", [j.name for j in joints])):
+        dup = sorted({x for x in names if names.count(x) > 1})
+        if dup:
+            raise RobotLoadError(f"{path} is not a valid URDF: duplicate {kind} name '{dup[0]}'")
+    for j in joints:
+        for role, link in (("parent", j.parent), ("child", j.child)):
+            if link not in links:
+                raise RobotLoadError(
+                    f"{path} is not a valid URDF: joint '{j.name}' names {role} link "
+                    f"'{link}', which the file does not define"
+                )
     types = {j.name: j.type for j in joints}
     for name, kind in types.items():
         if kind not in _SUPPORTED_URDF_JOINTS:
@@ -104,35 +122,94 @@ def declared_passive(info: UrdfInfo) -> str:
     return zero[0]
 
 
+@contextlib.contextmanager
+def _captured_stderr() -> Iterator[Callable[[], str]]:
+    """Collect what C++ code (urdfdom) writes to file descriptor 2, so that a refusal stays
+    one line; the text is available from the yielded function."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            yield lambda: (tmp.seek(0), tmp.read().decode(errors="replace"))[1]
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+
+
+def lock_joints(model: pin.Model, lock: Mapping[str, float]) -> pin.Model:
+    """Fix joints at given angles (rad, or m) with ``pinocchio.buildReducedModel``."""
+    names = [model.names[i] for i in range(1, model.njoints)]
+    q_ref = pin.neutral(model)
+    ids = []
+    for name, value in lock.items():
+        if name not in names:
+            raise InputError(
+                f"cannot lock '{name}': the model has no such joint; its joints are: "
+                + ", ".join(names)
+            )
+        try:
+            value = float(value)
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"lock value of '{name}' must be a number, got {value!r}") from exc
+        if not np.isfinite(value):
+            raise InputError(f"lock value of '{name}' must be finite, got {value}")
+        jid = model.getJointId(name)
+        joint = model.joints[jid]
+        if joint.nv != 1:
+            raise InputError(f"cannot lock '{name}' at one value: it has {joint.nv} DoF")
+        iq = joint.idx_q
+        if joint.nq == 2:
+            q_ref[iq], q_ref[iq + 1] = np.cos(value), np.sin(value)
+        else:
+            lo, hi = model.lowerPositionLimit[iq], model.upperPositionLimit[iq]
+            if lo < hi and not (lo <= value <= hi):
+                raise InputError(
+                    f"cannot lock '{name}' at {value}: outside its limits [{lo:g}, {hi:g}]"
+                )
+            q_ref[iq] = value
+        ids.append(jid)
+    return pin.buildReducedModel(model, ids, q_ref)
+
+
 def _build(
     info: UrdfInfo, passive: str | None, gravity: bool, name: str,
-    package_dirs: tuple[str, ...],
+    package_dirs: tuple[str, ...], lock: Mapping[str, float] | None = None,
 ) -> UnderactuatedRobot:
+    lock = dict(lock or {})
     if passive is None:
         passive = declared_passive(info)
-    try:
-        model = pin.buildModelFromUrdf(str(info.path))
-    except Exception as exc:
-        raise RobotLoadError(f"Pinocchio cannot read {info.path}: {exc}") from exc
+    if passive in lock:
+        raise InputError(f"joint '{passive}' cannot be both passive and locked")
+    with _captured_stderr() as said:
+        try:
+            model = pin.buildModelFromUrdf(str(info.path))
+        except Exception as exc:
+            raise RobotLoadError(
+                f"Pinocchio cannot read {info.path}: " + " ".join((said() + " " + str(exc)).split())
+            ) from exc
+    if lock:
+        model = lock_joints(model, lock)
     live = {model.names[i] for i in range(1, model.njoints)}
     for joint, leader in info.mimic.items():
         if joint in live:
             raise UnsupportedRobotError(
                 f"joint '{joint}' mimics '{leader}'; mimic joints are not supported: "
-                "lock it at a fixed value"
+                f"lock it (--lock {joint}=VALUE, lock={{'{joint}': VALUE}})"
             )
     return UnderactuatedRobot(
         model, passive, gravity=gravity, name=name, urdf_path=info.path,
-        package_dirs=package_dirs,
+        package_dirs=package_dirs, locked=lock,
     )
 
 
 def load_urdf(
-    path: str | Path, passive: str | None = None, *, gravity: bool = True
+    path: str | Path, passive: str | None = None, *, gravity: bool = True,
+    lock: Mapping[str, float] | None = None,
 ) -> UnderactuatedRobot:
     """Load a URDF file with ``passive`` as its passive joint (default: the one with effort 0)."""
     info = read_urdf(path)
-    return _build(info, passive, gravity, Path(path).stem, (str(Path(path).parent),))
+    return _build(info, passive, gravity, Path(path).stem, (str(Path(path).parent),), lock)
 
 
 def example_robot_data_urdf(name: str) -> tuple[Path, tuple[str, ...]]:
@@ -158,6 +235,7 @@ def load(
     urdf: str | Path | None = None,
     passive: str | None = None,
     gravity: bool = True,
+    lock: Mapping[str, float] | None = None,
 ) -> UnderactuatedRobot:
     """Load a robot by name (ours first, then example-robot-data) or from a URDF file.
 
@@ -167,6 +245,8 @@ def load(
         passive: Name of the passive joint; by default the joint whose URDF
             ``<limit effort="0">`` marks it unactuated.
         gravity: Keep the model's gravity (default) or switch it off.
+        lock: Joints to fix, name -> angle (rad, or m), with ``pinocchio.buildReducedModel``;
+            e.g. a gripper's fingers.
 
     Example:
         >>> import nonholo
@@ -175,12 +255,12 @@ def load(
     if (robot is None) == (urdf is None):
         raise RobotLoadError("give exactly one of a robot name or a URDF path")
     if urdf is not None:
-        return load_urdf(urdf, passive, gravity=gravity)
+        return load_urdf(urdf, passive, gravity=gravity, lock=lock)
     assert robot is not None
     ours = _bundled_dir() / f"{robot}.urdf"
     if ours.is_file():
         info = read_urdf(ours)
-        return _build(info, passive, gravity, robot, (str(ours.parent),))
+        return _build(info, passive, gravity, robot, (str(ours.parent),), lock)
     names = _example_robot_data_names()
     if robot not in names:
         raise RobotLoadError(
@@ -188,4 +268,4 @@ def load(
             f"example-robot-data has e.g. ur5, panda, double_pendulum (all: {', '.join(names)})"
         )
     path, package_dirs = example_robot_data_urdf(robot)
-    return _build(read_urdf(path), passive, gravity, robot, package_dirs)
+    return _build(read_urdf(path), passive, gravity, robot, package_dirs, lock)

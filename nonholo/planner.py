@@ -27,6 +27,14 @@ from scipy.stats import qmc
 
 from .errors import InputError, NoPlanError
 from .integrate import RK4, Integrator, PassivePath, integrate_swing
+from .limits import (
+    Limits,
+    check_within,
+    free_kappa_max,
+    make_limits,
+    positions_ok,
+    swing_kappa_max,
+)
 from .model import UnderactuatedRobot
 from .profiles import CYCLOID, Profile
 from .swing import Swing
@@ -65,12 +73,15 @@ def connect(
     rate_pB: np.ndarray,
     kappa_a_max: np.ndarray,
     kappa_b_max: np.ndarray,
+    wrap: bool = True,
 ) -> Connection:
     """Eq. 9–11 and the free-rotation pause, vectorised over candidates.
 
     ``kappa_*_max`` are the largest factors each swing's limits allow (inf for no motion).
     A candidate is ``ok`` when the rates have the same (non-zero) sign and both factors are
-    finite and positive; otherwise its times are inf.
+    finite and positive; otherwise its times are inf. With ``wrap=False`` (a passive joint
+    with position limits) the free rotation may not pass through 2π: the passive joint must
+    already be heading from θ_pA towards θ_pB.
     """
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         ratio = rate_pB / rate_pA  # κ_A / κ_B, Eq. 11
@@ -83,8 +94,13 @@ def connect(
             & (kappa_a > 0) & (kappa_b > 0)
         )
         omega = kappa_a * rate_pA
-        gap = np.mod(np.sign(omega) * (theta_pB - theta_pA), TWO_PI)
-        gap = np.where(TWO_PI - gap < 1e-12, 0.0, gap)
+        ahead = np.sign(omega) * (theta_pB - theta_pA)
+        if wrap:
+            gap = np.mod(ahead, TWO_PI)
+            gap = np.where(TWO_PI - gap < 1e-12, 0.0, gap)
+        else:
+            ok &= ahead >= -1e-12
+            gap = np.maximum(ahead, 0.0)
         free = gap / np.abs(omega)
         turns = np.round((theta_pA + omega * free - theta_pB) / TWO_PI)
         t_a, t_b = 1.0 / kappa_a, 1.0 / kappa_b
@@ -98,6 +114,18 @@ def connect(
         )
 
 
+def _mask(conn: Connection, keep: np.ndarray) -> Connection:
+    """The connection with the candidates outside ``keep`` marked infeasible."""
+    inf = np.where(keep, 0.0, np.inf)
+    return Connection(
+        theta_pA=conn.theta_pA, rate_pA=conn.rate_pA, theta_pB=conn.theta_pB,
+        rate_pB=conn.rate_pB, ok=conn.ok & keep, kappa_a=np.where(keep, conn.kappa_a, np.nan),
+        kappa_b=np.where(keep, conn.kappa_b, np.nan), swing_a=conn.swing_a + inf,
+        free=conn.free + inf, swing_b=conn.swing_b + inf, total=conn.total + inf,
+        turns=np.where(keep, conn.turns, 0),
+    )
+
+
 @dataclass
 class Problem:
     """One positioning problem: robot, start and goal (joint angles), limits and integrator."""
@@ -105,7 +133,7 @@ class Problem:
     robot: UnderactuatedRobot
     start: np.ndarray
     goal: np.ndarray
-    max_acc: np.ndarray  # (n-1,), rad/s²
+    limits: Limits
     integrator: Integrator = field(default_factory=RK4)
     profile: Profile = field(default=CYCLOID)
     evaluations: int = 0  # Eq. 8 evaluations spent so far
@@ -126,21 +154,37 @@ class Problem:
         assert a.start.shape == (B, mid.shape[1])
         return a, b
 
+    @property
+    def wrap(self) -> bool:
+        """The passive joint may turn through 2π (no position limits: the paper's case)."""
+        p = self.robot.p
+        return not (np.isfinite(self.limits.lower[p]) or np.isfinite(self.limits.upper[p]))
+
     def evaluate(self, mid: np.ndarray, *, table: bool = False
                  ) -> tuple[Connection, PassivePath, PassivePath]:
-        """Integrate both swings of every candidate posture in one batch and connect them."""
+        """Integrate both swings of every candidate posture in one batch and connect them,
+        within the limits (:mod:`nonholo.limits`)."""
         mid = np.atleast_2d(np.asarray(mid, dtype=float))
         sw_a, sw_b = self.swings(mid)
-        p = self.robot.p
-        path_a = integrate_swing(self.robot, sw_a, self.start[p], integrator=self.integrator,
-                                 table=table)
-        path_b = integrate_swing(self.robot, sw_b, self.goal[p], backward=True,
-                                 integrator=self.integrator, table=table)
+        r, lim = self.robot, self.limits
+        p = r.p
+        # velocity, torque and passive-position limits are read off the swings' tables
+        need_table = (table or not self.wrap or np.isfinite(lim.velocity[p])
+                      or bool(np.isfinite(lim.torque).any()))
+        path_a = integrate_swing(r, sw_a, self.start[p], integrator=self.integrator,
+                                 table=need_table)
+        path_b = integrate_swing(r, sw_b, self.goal[p], backward=True,
+                                 integrator=self.integrator, table=need_table)
         self.evaluations += path_a.evaluations + path_b.evaluations
-        conn = connect(
-            path_a.theta[:, -1], path_a.dtheta[:, -1], path_b.theta[:, 0], path_b.dtheta[:, 0],
-            sw_a.kappa_max(self.max_acc), sw_b.kappa_max(self.max_acc),
-        )
+        th_a, rate_a = path_a.theta[:, -1], path_a.dtheta[:, -1]
+        th_b, rate_b = path_b.theta[:, 0], path_b.dtheta[:, 0]
+        k_a = np.minimum(swing_kappa_max(r, lim, sw_a, path_a),
+                         free_kappa_max(r, lim, mid, th_a, rate_a, th_b, self.wrap))
+        k_b = swing_kappa_max(r, lim, sw_b, path_b)
+        conn = connect(th_a, rate_a, th_b, rate_b, k_a, k_b, wrap=self.wrap)
+        inside = positions_ok(r, lim, mid, path_a, path_b)
+        if not inside.all():
+            conn = _mask(conn, inside)
         return conn, path_a, path_b
 
     def total(self, mid: np.ndarray) -> np.ndarray:
@@ -233,31 +277,14 @@ def _refine_nd(problem: Problem, starts: np.ndarray, start_totals: np.ndarray, s
     return centres[i], float(totals[i])
 
 
-def check_limits(robot: UnderactuatedRobot, max_acc: Any) -> np.ndarray:
-    """Active acceleration limits (rad/s²): a scalar or one per active joint, positive, finite."""
-    try:
-        acc = np.asarray(max_acc, dtype=float).reshape(-1)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"acceleration limit must be numbers, got {max_acc!r}") from exc
-    na = robot.a.size
-    if acc.size == 1:
-        acc = np.full(na, float(acc[0]))
-    if acc.size != na:
-        raise InputError(
-            f"give one acceleration limit or one per active joint ({na}: "
-            f"{', '.join(robot.active_names)}), got {acc.size}"
-        )
-    if not np.all(np.isfinite(acc)) or np.any(acc <= 0):
-        raise InputError(f"acceleration limits must be positive and finite, got {acc.tolist()}")
-    return acc
-
-
 def plan(
     robot: UnderactuatedRobot,
     start: Any,
     goal: Any,
     *,
     max_acc: Any = PAPER_MAX_ACC,
+    torque_limits: Any = "urdf",
+    velocity_limits: Any = "urdf",
     integrator: Integrator | None = None,
     span: float = np.pi,
     step: float = np.pi / 180.0,
@@ -272,7 +299,13 @@ def plan(
     Args:
         robot: The manipulator with its passive joint.
         start, goal: Joint angles (n,), rad, model order, passive joint included.
-        max_acc: Peak |θ̈_a| per active joint (scalar or (n-1,)), rad/s². Default 4π (Sec. 5).
+        max_acc: Peak |θ̈_a| per active joint (scalar or (n-1,)), rad/s². Default 4π (Sec. 5);
+            URDFs carry no acceleration limits.
+        torque_limits: ``"urdf"`` (default: the URDF efforts of the active joints; none where
+            the URDF gives none or 0), None (unlimited), or N m per active joint (scalar or
+            (n-1,)). Checked in closed form along both swings and the free rotation.
+        velocity_limits: ``"urdf"`` (default: the URDF velocities; none where it gives none
+            or 0), None, or rad/s per joint ((n,) or scalar), passive joint included.
         integrator: :class:`~nonholo.integrate.RK4` (default, 256 steps) or
             :class:`~nonholo.integrate.Adaptive`.
         span, step: The one-active-joint search θ_a0 ± span at ``step`` (rad; paper: π, π/180).
@@ -289,7 +322,11 @@ def plan(
     goal = robot.check_angles(goal, "goal")
     if np.array_equal(start, goal):
         raise InputError("start equals goal: the arm is already there, nothing to plan")
-    problem = Problem(robot, start, goal, check_limits(robot, max_acc),
+    limits = make_limits(robot, max_acc, torque_limits=torque_limits,
+                         velocity_limits=velocity_limits)
+    check_within(robot, limits, start, "start")
+    check_within(robot, limits, goal, "goal")
+    problem = Problem(robot, start, goal, limits,
                       integrator if integrator is not None else RK4())
     na = robot.a.size
     if na == 1:
@@ -304,8 +341,8 @@ def plan(
         raise NoPlanError(
             f"no intermediate posture among {len(cands)} ({method}) gives passive rates of the "
             "same sign after Swing A and before Swing B (the sign condition of Sec. 3.2): "
-            "this goal cannot be reached with two swings from this start; try another start "
-            "or goal, or a wider search"
+            "this goal cannot be reached with two swings from this start within the limits; "
+            "try another start or goal, wider limits, or a wider search"
         )
     i = int(np.argmin(totals))
     best, best_total = cands[i], float(totals[i])
@@ -400,7 +437,7 @@ class Plan:
     swing_b: Swing
     path_a: PassivePath  # s-table of Swing A (κ = 1)
     path_b: PassivePath  # s-table of Swing B (κ = 1), not shifted by 2π·turns
-    max_acc: np.ndarray
+    limits: Limits
     integrator: Integrator
     search: SearchReport
     check: Check | None = None
@@ -423,7 +460,7 @@ class Plan:
             passive_rate=float(conn.kappa_a[0] * conn.rate_pA[0]), turns=int(conn.turns[0]),
             swing_a=Swing(sw_a.start[0], sw_a.end[0], problem.profile),
             swing_b=Swing(sw_b.start[0], sw_b.end[0], problem.profile),
-            path_a=path_a, path_b=path_b, max_acc=problem.max_acc,
+            path_a=path_a, path_b=path_b, limits=problem.limits,
             integrator=problem.integrator, search=report,
         )
 

@@ -29,8 +29,13 @@ from nonholo.errors import (
 )
 from nonholo.integrate import RK4
 from nonholo.output import check_output_path, write_samples
-from nonholo.planner import check_limits
+from nonholo.limits import make_limits
 from nonholo.robots import load, load_urdf, read_urdf
+
+
+def check_limits(arm, acc):
+    """The active acceleration limits as the planner takes them."""
+    return make_limits(arm, acc).acceleration
 
 SHIPPED_2R = Path(__file__).resolve().parents[1] / "urdf" / "planar_2r.urdf"
 

@@ -1,0 +1,215 @@
+"""Joint limits as bounds on the time-scaling factor κ of a swing (Sec. 3.1, Sec. 5).
+
+Along a swing scaled by κ (s = κ t), every joint's velocity is κ times its s-derivative and its
+acceleration κ² times the second s-derivative (Eq. 7). Hence each limit is a closed-form upper
+bound on κ, computed from the swing's s-table (the nodes of the Eq. 8 integration):
+
+- acceleration of the active joints: κ² |Δθ_a,i| max|f''| <= a_i;
+- velocity: κ max_s |dθ_i/ds| <= v_i, for the active joints (κ |Δθ_a,i| max|f'|) and the
+  passive joint (from its table);
+- torque: by Eq. 1 with Eq. 7, τ_a(s) = κ² T(s) + G(s), where T is the gravity-free inverse
+  dynamics on the s-derivatives (M θ'' + b(θ, θ')) and G the gravity torque. Then
+  |κ² T_i + G_i| <= τ_i at a node means κ² <= (τ_i − G_i)/T_i where T_i > 0, and
+  κ² <= (τ_i + G_i)/(−T_i) where T_i < 0; no κ works where |G_i| > τ_i.
+
+Position limits do not depend on κ: the active joints move along straight lines, so they stay
+inside the box of their end points; the passive joint is checked on its table, and a passive
+joint with limits may not wrap through them during the free rotation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InputError
+from .integrate import PassivePath
+from .model import UnderactuatedRobot
+from .swing import Swing
+
+#: Bounds taken from tables of nodes are tightened by this relative margin, so that the
+#: limit also holds between nodes.
+TABLE_MARGIN = 1e-4
+#: Points of the free rotation at which torques are checked.
+FREE_POINTS = 32
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Limits a plan must respect (model order, SI units; inf means none).
+
+    Attributes:
+        acceleration: (n-1,) peak |θ̈| of the active joints, rad/s² (or m/s²).
+        velocity: (n,) peak |θ̇| of every joint, rad/s (or m/s).
+        torque: (n-1,) peak |τ| of the active joints, N m (or N); all inf to skip the check.
+        lower, upper: (n,) position limits, rad (or m).
+    """
+
+    acceleration: np.ndarray
+    velocity: np.ndarray
+    torque: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+
+    @property
+    def passive_bounded(self) -> bool:  # pragma: no cover - trivial
+        return bool(np.isfinite(self.lower).any() or np.isfinite(self.upper).any())
+
+
+def _vector(value: object, size: int, what: str, names: list[str], finite: bool = False
+            ) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{what} must be numbers, got {value!r}") from exc
+    if arr.size == 1:
+        arr = np.full(size, float(arr[0]))
+    if arr.size != size:
+        raise InputError(
+            f"give one {what} or one per active joint ({size}: {', '.join(names)}), "
+            f"got {arr.size}"
+        )
+    if np.any(np.isnan(arr)) or np.any(arr <= 0) or (finite and not np.all(np.isfinite(arr))):
+        raise InputError(
+            f"{what}s must be positive{' and finite' if finite else ''}, got {arr.tolist()}"
+        )
+    return arr
+
+
+def make_limits(
+    robot: UnderactuatedRobot,
+    max_acc: object,
+    *,
+    torque_limits: object | None = "urdf",
+    velocity_limits: object | None = "urdf",
+) -> Limits:
+    """Collect the limits of a plan.
+
+    Args:
+        max_acc: Active acceleration limit(s), rad/s²: a scalar or one per active joint.
+        torque_limits: ``"urdf"`` (the URDF efforts; joints without one are not limited),
+            None (no torque limit), or a scalar / one value per active joint (N m).
+        velocity_limits: ``"urdf"`` (the URDF velocities), None, or one value per joint.
+    """
+    na, names = robot.a.size, robot.active_names
+    acc = _vector(max_acc, na, "acceleration limit", names, finite=True)
+    if isinstance(torque_limits, str) and torque_limits == "urdf":
+        torque = robot.effort_limit[robot.a].copy()
+    elif torque_limits is None:
+        torque = np.full(na, np.inf)
+    else:
+        torque = _vector(torque_limits, na, "torque limit", names)
+    if isinstance(velocity_limits, str) and velocity_limits == "urdf":
+        velocity = robot.velocity_limit.copy()
+    elif velocity_limits is None:
+        velocity = np.full(robot.n, np.inf)
+    else:
+        velocity = _vector(velocity_limits, robot.n, "velocity limit", robot.joint_names)
+    return Limits(acceleration=acc, velocity=velocity, torque=torque,
+                  lower=robot.lower.copy(), upper=robot.upper.copy())
+
+
+def check_within(robot: UnderactuatedRobot, limits: Limits, theta: np.ndarray, what: str
+                 ) -> None:
+    """Refuse a start or goal outside the position limits."""
+    bad = (theta < limits.lower) | (theta > limits.upper)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise InputError(
+            f"{what}: joint '{robot.joint_names[i]}' at {theta[i]:g} is outside its limits "
+            f"[{limits.lower[i]:g}, {limits.upper[i]:g}]"
+        )
+
+
+def _torque_bound(tau_max: np.ndarray, T: np.ndarray, G: np.ndarray) -> np.ndarray:
+    """Largest κ² with |κ² T + G| <= tau_max elementwise (closed form), min over the last two
+    axes (nodes, joints). T, G: (B, m, na); returns (B,)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        up = np.where(T > 0, (tau_max - G) / T, np.inf)
+        down = np.where(T < 0, (tau_max + G) / (-T), np.inf)
+    k2 = np.minimum(up, down)
+    k2 = np.where(np.abs(G) > tau_max, -1.0, k2)  # gravity alone exceeds the limit
+    return k2.reshape(k2.shape[0], -1).min(axis=1)
+
+
+def swing_kappa_max(robot: UnderactuatedRobot, limits: Limits, swing: Swing,
+                    path: PassivePath) -> np.ndarray:
+    """Largest κ of each swing of a batch allowed by acceleration, velocity and torque limits.
+
+    inf for a swing that does not move; 0 where no κ satisfies the torque limit.
+    """
+    k = swing.kappa_max(limits.acceleration)
+    d = np.abs(swing.delta)
+    va = limits.velocity[robot.a]
+    with np.errstate(divide="ignore"):
+        k = np.minimum(k, np.min(va / (d * swing.profile.peak_df), axis=-1))
+        vp = limits.velocity[robot.p]
+        if np.isfinite(vp):
+            k = np.minimum(k, (1 - TABLE_MARGIN) * vp / np.abs(path.dtheta).max(axis=1))
+    if np.all(np.isinf(limits.torque)):
+        return k
+    B, m = path.theta.shape
+    prof = swing.profile
+    f, df, ddf = prof.f(path.s), prof.df(path.s), prof.ddf(path.s)
+    th_a = swing.start[:, None, :] + swing.delta[:, None, :] * f[None, :, None]
+    th = robot.join(th_a, path.theta).reshape(B * m, -1)
+    dth = robot.join(swing.delta[:, None, :] * df[None, :, None], path.dtheta).reshape(B * m, -1)
+    ddth = robot.join(swing.delta[:, None, :] * ddf[None, :, None],
+                      path.ddtheta).reshape(B * m, -1)
+    T = robot.rnea(th, dth, ddth, gravity=False)[:, robot.a].reshape(B, m, -1)
+    G = _gravity(robot, th).reshape(B, m, -1)
+    k2 = _torque_bound(limits.torque, T, G) * (1 - TABLE_MARGIN)
+    return np.minimum(k, np.sqrt(np.maximum(k2, 0.0)))
+
+
+def _gravity(robot: UnderactuatedRobot, th: np.ndarray) -> np.ndarray:
+    """Gravity torques on the active joints at a batch of angles, (N, n-1)."""
+    if not robot.gravity:
+        return np.zeros((th.shape[0], robot.a.size))
+    z = np.zeros_like(th)
+    return robot.rnea(th, z, z)[:, robot.a]
+
+
+def free_kappa_max(robot: UnderactuatedRobot, limits: Limits, mid: np.ndarray,
+                   theta_pA: np.ndarray, rate_pA: np.ndarray, theta_pB: np.ndarray,
+                   wrap: bool) -> np.ndarray:
+    """Largest κ_A allowed during the free rotation by the passive velocity limit and the
+    active torques holding θ_am while the passive joint turns at κ_A dθ_pA/ds from θ_pA to
+    θ_pB (centripetal reaction). (B,)."""
+    B = mid.shape[0]
+    k = np.full(B, np.inf)
+    vp = limits.velocity[robot.p]
+    with np.errstate(divide="ignore"):
+        if np.isfinite(vp):
+            k = np.minimum(k, vp / np.abs(rate_pA))
+    if np.all(np.isinf(limits.torque)):
+        return k
+    sign = np.sign(rate_pA)
+    gap = sign * (theta_pB - theta_pA)
+    if wrap:
+        gap = np.mod(gap, 2 * np.pi)
+    gap = np.maximum(gap, 0.0)
+    u = np.linspace(0.0, 1.0, FREE_POINTS)
+    phi = theta_pA[:, None] + sign[:, None] * gap[:, None] * u[None, :]  # (B, K)
+    th = robot.join(np.broadcast_to(mid[:, None, :], (B, FREE_POINTS, mid.shape[1])), phi)
+    dth = robot.join(np.zeros((B, FREE_POINTS, mid.shape[1])),
+                     np.broadcast_to(rate_pA[:, None], (B, FREE_POINTS)))
+    th, dth = th.reshape(B * FREE_POINTS, -1), dth.reshape(B * FREE_POINTS, -1)
+    T = robot.rnea(th, dth, np.zeros_like(th), gravity=False)[:, robot.a]
+    G = _gravity(robot, th)
+    k2 = _torque_bound(limits.torque, T.reshape(B, FREE_POINTS, -1),
+                       G.reshape(B, FREE_POINTS, -1)) * (1 - TABLE_MARGIN)
+    return np.minimum(k, np.sqrt(np.maximum(k2, 0.0)))
+
+
+def positions_ok(robot: UnderactuatedRobot, limits: Limits, mid: np.ndarray,
+                 path_a: PassivePath, path_b: PassivePath) -> np.ndarray:
+    """Position limits along both swings: θ_am in the active box (straight lines then stay
+    inside), the passive joint's tables inside its limits. (B,) bool."""
+    ok = np.all((mid >= limits.lower[robot.a]) & (mid <= limits.upper[robot.a]), axis=1)
+    lo, hi = limits.lower[robot.p], limits.upper[robot.p]
+    if np.isfinite(lo) or np.isfinite(hi):
+        for path in (path_a, path_b):
+            ok &= (path.theta.min(axis=1) >= lo) & (path.theta.max(axis=1) <= hi)
+    return ok

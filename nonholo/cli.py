@@ -1,7 +1,8 @@
 """The ``nonholo`` command line.
 
-    nonholo plan (--urdf FILE | --robot NAME) [--passive JOINT] --start A1 .. An --goal A1 .. An
-                 [--max-acc X ..] [--gravity on|off] [--json] [--out FILE.npz|FILE.csv]
+    nonholo plan (--urdf FILE | --robot NAME) [--passive JOINT] [--lock JOINT=VALUE ..]
+                 --start A1 .. An --goal A1 .. An [--max-acc X ..] [--torque-limits T ..]
+                 [--velocity-limits V ..] [--gravity on|off] [--json] [--out FILE.npz|FILE.csv]
     nonholo demo [--json]
     nonholo robots
 
@@ -59,6 +60,9 @@ def _robot_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--gravity", choices=("on", "off"), default="on",
                    help="keep the model's gravity (on, default) or switch it off; gravity must "
                         "exert no torque on the passive joint")
+    p.add_argument("--lock", nargs="+", default=[], metavar="JOINT=VALUE",
+                   help="fix joints at angles (rad, or m), e.g. a gripper's fingers "
+                        "(pinocchio.buildReducedModel); angles are then given for the others")
 
 
 def _plan_args(p: argparse.ArgumentParser) -> None:
@@ -69,6 +73,14 @@ def _plan_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-acc", type=float, nargs="+", default=[PAPER_MAX_ACC], metavar="X",
                    help="peak |acceleration| of the active joints, rad/s^2: one value or one per "
                         "active joint (default 4*pi, the paper's)")
+    p.add_argument("--torque-limits", nargs="+", default=["urdf"], metavar="T",
+                   help="peak |torque| of the active joints, N m: 'urdf' (default: the URDF "
+                        "efforts; no limit where the URDF gives none or 0), 'none', or one "
+                        "value / one per active joint")
+    p.add_argument("--velocity-limits", nargs="+", default=["urdf"], metavar="V",
+                   help="peak |velocity| of every joint, rad/s, passive joint included: 'urdf' "
+                        "(default: the URDF velocities; no limit where none or 0), 'none', or "
+                        "one value / one per joint")
     p.add_argument("--integrator", choices=("rk4", "adaptive"), default="rk4",
                    help="Eq. 8 integrator: the paper's RK4 (default) or adaptive DOP853")
     p.add_argument("--steps", type=int, default=256, help="RK4 steps per swing (default 256)")
@@ -97,6 +109,30 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser("robots", help="list the robots we ship")
     return parser
+
+
+def _lock(items: list[str]) -> dict[str, float]:
+    out: dict[str, float] = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            raise InputError(f"--lock takes JOINT=VALUE, got '{item}'")
+        try:
+            out[name] = float(value)
+        except ValueError:
+            raise InputError(f"--lock {item}: '{value}' is not a number") from None
+    return out
+
+
+def _limit_arg(values: list[str], flag: str) -> Any:
+    """'urdf', None ('none') or a list of floats."""
+    if len(values) == 1 and values[0].lower() in ("urdf", "none"):
+        return None if values[0].lower() == "none" else "urdf"
+    try:
+        return [float(v) for v in values]
+    except ValueError:
+        raise InputError(f"{flag} takes 'urdf', 'none' or numbers, got {' '.join(values)}"
+                         ) from None
 
 
 def _integrator(args: argparse.Namespace) -> RK4 | Adaptive:
@@ -138,10 +174,14 @@ def _table(result: Plan, elapsed: float) -> str:
 def _cmd_plan(args: argparse.Namespace) -> int:
     if args.out:
         check_output_path(args.out)
-    robot = load(args.robot, urdf=args.urdf, passive=args.passive, gravity=args.gravity == "on")
+    torque = _limit_arg(args.torque_limits, "--torque-limits")
+    velocity = _limit_arg(args.velocity_limits, "--velocity-limits")
+    robot = load(args.robot, urdf=args.urdf, passive=args.passive, gravity=args.gravity == "on",
+                 lock=_lock(args.lock))
     t0 = time.perf_counter()
-    result = plan(robot, args.start, args.goal, max_acc=args.max_acc,
-                  integrator=_integrator(args), refine=not args.no_refine, seed=args.seed)
+    result = plan(robot, args.start, args.goal, max_acc=args.max_acc, torque_limits=torque,
+                  velocity_limits=velocity, integrator=_integrator(args),
+                  refine=not args.no_refine, seed=args.seed)
     elapsed = time.perf_counter() - t0
     if args.out:
         smp = result.sample_rate(1000.0)

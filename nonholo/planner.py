@@ -136,6 +136,8 @@ class Problem:
     limits: Limits
     integrator: Integrator = field(default_factory=RK4)
     profile: Profile = field(default=CYCLOID)
+    #: A cheaper integrator for ranking candidates (None: always ``integrator``).
+    search_integrator: Integrator | None = None
     evaluations: int = 0  # Eq. 8 evaluations spent so far
 
     @property
@@ -160,21 +162,23 @@ class Problem:
         p = self.robot.p
         return not (np.isfinite(self.limits.lower[p]) or np.isfinite(self.limits.upper[p]))
 
-    def evaluate(self, mid: np.ndarray, *, table: bool = False
+    def evaluate(self, mid: np.ndarray, *, table: bool = False, coarse: bool = False
                  ) -> tuple[Connection, PassivePath, PassivePath]:
         """Integrate both swings of every candidate posture in one batch and connect them,
-        within the limits (:mod:`nonholo.limits`)."""
+        within the limits (:mod:`nonholo.limits`). ``coarse`` uses the search integrator."""
         mid = np.atleast_2d(np.asarray(mid, dtype=float))
+        integrator = (self.search_integrator if coarse and self.search_integrator is not None
+                      else self.integrator)
         sw_a, sw_b = self.swings(mid)
         r, lim = self.robot, self.limits
         p = r.p
         # velocity, torque and passive-position limits are read off the swings' tables
         need_table = (table or not self.wrap or np.isfinite(lim.velocity[p])
                       or bool(np.isfinite(lim.torque).any()))
-        path_a = integrate_swing(r, sw_a, self.start[p], integrator=self.integrator,
+        path_a = integrate_swing(r, sw_a, self.start[p], integrator=integrator,
                                  table=need_table)
         path_b = integrate_swing(r, sw_b, self.goal[p], backward=True,
-                                 integrator=self.integrator, table=need_table)
+                                 integrator=integrator, table=need_table)
         self.evaluations += path_a.evaluations + path_b.evaluations
         th_a, rate_a = path_a.theta[:, -1], path_a.dtheta[:, -1]
         th_b, rate_b = path_b.theta[:, 0], path_b.dtheta[:, 0]
@@ -187,9 +191,9 @@ class Problem:
             conn = _mask(conn, inside)
         return conn, path_a, path_b
 
-    def total(self, mid: np.ndarray) -> np.ndarray:
+    def total(self, mid: np.ndarray, coarse: bool = False) -> np.ndarray:
         """Total positioning time of each candidate (inf where the sign condition fails)."""
-        return self.evaluate(mid)[0].total
+        return self.evaluate(mid, coarse=coarse)[0].total
 
 
 @dataclass(frozen=True)
@@ -221,14 +225,15 @@ def _sobol_candidates(problem: Problem, count: int, span: float, seed: int) -> n
 
 
 def _refine_1d(problem: Problem, best: np.ndarray, best_total: float, step: float,
-               rounds: int = 4, points: int = 16) -> tuple[np.ndarray, float]:
+               rounds: int = 4, points: int = 16, coarse: bool = False
+               ) -> tuple[np.ndarray, float]:
     """Zoom in around the best grid posture: each round a batch of ``points`` candidates
     in [θ − w, θ + w], w shrinking ×(points/2) per round. Never returns a worse posture."""
     centre, total, width = best.copy(), best_total, step
     for _ in range(rounds):
         offs = np.linspace(-width, width, points)
         cands = centre[None, :] + offs[:, None]
-        totals = problem.total(cands)
+        totals = problem.total(cands, coarse)
         i = int(np.argmin(totals))
         if totals[i] < total:
             centre, total = cands[i], float(totals[i])
@@ -238,7 +243,7 @@ def _refine_1d(problem: Problem, best: np.ndarray, best_total: float, step: floa
 
 def _refine_nd(problem: Problem, starts: np.ndarray, start_totals: np.ndarray, step: float,
                iterations: int = 30, min_step: float = 1e-4, seed: int = 0,
-               ) -> tuple[np.ndarray, float]:
+               coarse: bool = False) -> tuple[np.ndarray, float]:
     """Batched multi-start, multi-scale pattern search for several active joints.
 
     Every start keeps a step h. Each iteration evaluates, for every start still running and
@@ -265,7 +270,7 @@ def _refine_nd(problem: Problem, starts: np.ndarray, start_totals: np.ndarray, s
         unit = np.tile(dirs, (3, 1))
         lengths = h[running][:, None] * np.repeat(scales, len(dirs))[None, :]  # (r, m)
         cands = np.clip(centres[running][:, None, :] + lengths[..., None] * unit[None], lo, hi)
-        got = problem.total(cands.reshape(-1, na)).reshape(running.size, m)
+        got = problem.total(cands.reshape(-1, na), coarse).reshape(running.size, m)
         best = np.argmin(got, axis=1)
         for j, i in enumerate(running):
             if got[j, best[j]] < totals[i]:
@@ -292,6 +297,8 @@ def plan(
     seed: int = 0,
     starts: int = 2,
     refine: bool = True,
+    search_steps: int | None = 64,
+    finalists: int = 8,
     verify: bool = True,
 ) -> Plan:
     """Plan a rest-to-rest positioning from ``start`` to ``goal`` (Sec. 3).
@@ -312,7 +319,14 @@ def plan(
         candidates: Size of the Sobol set for several active joints.
         seed: Seed of the Sobol set and of the refinement (deterministic for a given seed).
         starts: Number of best Sobol candidates refined (together, in one batch).
-        refine: Refine the best candidate to the local optimum of the total time.
+        refine: Refine the best candidate to the local optimum of the total time. Without
+            it, every candidate is integrated with ``integrator`` (the paper's exhaustive
+            search, the reference).
+        search_steps: With ``refine``, candidates are ranked and refined with RK4 at this many
+            steps; then the refined posture and the ``finalists`` best candidates are
+            re-evaluated with ``integrator``, the best is polished with it, and the plan is
+            built with it. None ranks with ``integrator`` too.
+        finalists: Candidates re-evaluated with ``integrator`` after a coarse search.
         verify: Compute the plan's checks (passive torque residual, independent simulation).
 
     Raises:
@@ -326,8 +340,14 @@ def plan(
                          velocity_limits=velocity_limits)
     check_within(robot, limits, start, "start")
     check_within(robot, limits, goal, "goal")
-    problem = Problem(robot, start, goal, limits,
-                      integrator if integrator is not None else RK4())
+    integrator = integrator if integrator is not None else RK4()
+    coarse_integrator = None
+    if refine and search_steps is not None and not (
+            isinstance(integrator, RK4) and integrator.steps <= search_steps):
+        coarse_integrator = RK4(int(search_steps))
+    coarse = coarse_integrator is not None
+    problem = Problem(robot, start, goal, limits, integrator,
+                      search_integrator=coarse_integrator)
     na = robot.a.size
     if na == 1:
         method = f"grid ±{span:.4g} rad at {step:.4g} rad"
@@ -335,7 +355,9 @@ def plan(
     else:
         method = f"sobol {candidates} in ±{span:.4g} rad (seed {seed})"
         cands = _sobol_candidates(problem, candidates, span, seed)
-    totals = problem.total(cands)
+    if coarse:
+        method += f", ranked with RK4 {search_steps}"
+    totals = problem.total(cands, coarse)
     feasible = int(np.isfinite(totals).sum())
     if feasible == 0:
         raise NoPlanError(
@@ -344,16 +366,35 @@ def plan(
             "this goal cannot be reached with two swings from this start within the limits; "
             "try another start or goal, wider limits, or a wider search"
         )
-    i = int(np.argmin(totals))
+    order = np.argsort(totals)
+    i = int(order[0])
     best, best_total = cands[i], float(totals[i])
-    total = best_total
     if refine:
         if na == 1:
-            best, total = _refine_1d(problem, best, best_total, step)
+            best, _ = _refine_1d(problem, best, best_total, step, coarse=coarse)
         else:
-            order = np.argsort(totals)[: min(starts, feasible)]
-            best, total = _refine_nd(problem, cands[order], totals[order], 0.125 * span,
-                                     seed=seed)
+            k = order[: min(starts, feasible)]
+            best, _ = _refine_nd(problem, cands[k], totals[k], 0.125 * span, seed=seed,
+                                 coarse=coarse)
+        if coarse:
+            # Re-rank at full accuracy: the refined posture and the best candidates.
+            top = cands[order[: min(finalists, feasible)]]
+            fin = np.concatenate([best[None], top])
+            fin_totals = problem.total(fin)
+            best_total = float(np.min(fin_totals[1:]))
+            j = int(np.argmin(fin_totals))
+            best, total = fin[j], float(fin_totals[j])
+            if np.isfinite(total):  # polish at full accuracy
+                if na == 1:
+                    best, total = _refine_1d(problem, best, total, step / 64.0, rounds=2)
+                else:
+                    best, total = _refine_nd(problem, best[None], np.array([total]), 1e-2,
+                                             iterations=6)
+            if not np.isfinite(best_total) and not np.isfinite(total):
+                raise NoPlanError(
+                    f"the candidates of the search ({method}) fail the sign condition when "
+                    "integrated accurately; try a finer --steps or another goal"
+                )
     conn, path_a, path_b = problem.evaluate(best[None], table=True)
     report = SearchReport(method=method, candidates=len(cands), feasible=feasible,
                           best_grid_total=best_total, refined_total=float(conn.total[0]),

@@ -1,0 +1,52 @@
+"""Median planning time against the number of joints, and the Eq. 8 evaluations per plan.
+
+Run: python benchmarks/bench_ndof.py [--repeat N]
+
+Robots: planar_2r (the paper's example), planar_3r, ur5 (elbow passive, gravity off) and
+panda (fingers locked, joint 4 passive, gravity off). Planning only (verify=False); the
+self-check's time is printed apart.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import nonholo
+
+CASES = [
+    ("planar_2r", dict(robot="planar_2r", passive="joint2"), [0, 0], [0.524, 1.571]),
+    ("planar_3r", dict(robot="planar_3r"), [0, 0, 0], [0.6, -0.4, 1.2]),
+    ("ur5", dict(robot="ur5", passive="elbow_joint", gravity=False), [0] * 6,
+     [0.4, -0.3, 1.0, 0.2, -0.2, 0.1]),
+    ("panda", dict(robot="panda", passive="panda_joint4", gravity=False,
+                   lock={"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}),
+     [0, 0, 0, -1.5, 0, 1.5, 0], [0.3, 0.2, -0.2, -1.0, 0.2, 1.7, 0.3]),
+]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+    print(f"median of {args.repeat} plans (s), RK4 256 (search ranked with RK4 64):")
+    print(f"  {'robot':<10}{'joints':>7}{'plan s':>9}{'check s':>9}{'total s':>9}"
+          f"{'feasible':>10}{'Eq.8 evals':>12}")
+    for name, kw, start, goal in CASES:
+        arm = nonholo.load(**kw)
+        times = []
+        for _ in range(args.repeat):
+            t0 = time.perf_counter()
+            p = nonholo.plan(arm, start, goal, verify=False)
+            times.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        p.verify()
+        t_check = time.perf_counter() - t0
+        print(f"  {name:<10}{arm.n:>7}{statistics.median(times):>9.3f}{t_check:>9.3f}"
+              f"{p.durations.total:>9.3f}{p.search.feasible:>6}/{p.search.candidates:<4}"
+              f"{p.search.evaluations:>12d}")
+
+
+if __name__ == "__main__":
+    main()

@@ -12,14 +12,20 @@ side evaluation to one ABA call.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicSpline
 
+from .errors import InputError
+from .model import UnderactuatedRobot
+from .planner import TWO_PI, Samples
+
 if TYPE_CHECKING:
-    from .planner import Plan, Samples
+    from .feedback import Gains
+    from .planner import Plan
 
 
 def torque_splines(plan: Plan, torque_rate: float = 4000.0) -> list[CubicSpline]:
@@ -49,8 +55,6 @@ def simulate_open_loop(
 
     The returned ``tau`` is the applied torque (τ_p = 0), ``ddq`` the simulated acceleration.
     """
-    from .planner import Samples
-
     robot = plan.robot
     n = robot.n
 
@@ -95,3 +99,189 @@ def simulate_open_loop(
     ddq = np.array([robot.forward_dynamics(q[k], dq[k], tau[k]) for k in range(t_out.size)])
     phase = plan.sample(t_out).phase
     return Samples(t=t_out, q=q, dq=dq, ddq=ddq, tau=tau, phase=phase)
+
+
+# ------------------------------------------------------------------------- closed loop
+
+
+def perturbed(robot: UnderactuatedRobot, *, mass_error: float = 0.0,
+              inertia_error: float = 0.0) -> UnderactuatedRobot:
+    """A "true" robot differing from the model: every link's mass × (1 + mass_error) with its
+    rotational inertia about the centre of mass unchanged, and/or that inertia
+    × (1 + inertia_error) with the mass unchanged."""
+    import pinocchio as pin
+
+    if mass_error <= -1.0 or inertia_error <= -1.0:
+        raise InputError("mass and inertia errors must be greater than -1 (a factor 1 + F > 0)")
+    model = pin.Model(robot.model)
+    for i in range(1, model.njoints):
+        inertia = model.inertias[i]
+        model.inertias[i] = pin.Inertia(
+            inertia.mass * (1.0 + mass_error), inertia.lever.copy(),
+            inertia.inertia * (1.0 + inertia_error),
+        )
+    return UnderactuatedRobot(model, robot.passive_name, gravity=robot.gravity,
+                              name=f"{robot.name} (true)", urdf_path=robot.urdf_path,
+                              package_dirs=robot.package_dirs, locked=robot.locked)
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """A closed-loop (or feed-forward) simulation sampled at the control rate.
+
+    Attributes:
+        samples: t, q, dq, ddq (true), tau (applied), phase (0 Swing A, 1 free, 2 Swing B,
+            3 rest) as for a plan.
+        e_p, de_p: the controller's passive path error (rad) and its rate (rad/s).
+        law: the law in force at each sample (codes of :data:`nonholo.feedback.LAW_NAMES`).
+        goal: the goal the passive angle is compared with (unwrapped as the plan's).
+        final_error: max over joints of |θ(T) − goal| (rad; passive angle modulo 2π for a
+            limitless passive joint).
+        final_passive_error: the passive joint's part of it (signed, rad).
+        final_rate: max |θ̇(T)| (rad/s).
+        rest_time: when the arm came to rest (all |θ̇| < ``rest_tol`` from then on), s;
+            None if it is still moving at the end.
+        kappa_b: the time-scaling factor Swing B actually ran with.
+    """
+
+    samples: Samples
+    e_p: np.ndarray
+    de_p: np.ndarray
+    law: np.ndarray
+    goal: np.ndarray
+    final_error: float
+    final_passive_error: float
+    final_rate: float
+    rest_time: float | None
+    kappa_b: float
+
+
+def simulate(
+    plan: Plan,
+    controller: str = "feedback",
+    *,
+    gains: Gains | None = None,
+    start_phase: str = "a",
+    passive_error: float = 0.0,
+    mass_error: float = 0.0,
+    inertia_error: float = 0.0,
+    torque_noise: float = 0.0,
+    encoder_resolution: float = 0.0,
+    period: float = 1e-3,
+    settle: float = 0.5,
+    max_time: float | None = None,
+    rest_tol: float = 1e-3,
+    seed: int = 0,
+) -> Simulation:
+    """Simulate ``plan`` under ``controller`` on a true robot that may differ from the model.
+
+    Args:
+        controller: "feedback" (Sec. 4) or "feedforward" (the plan replayed in time).
+        start_phase: "a" (from the start) or "b" (from the start of Swing B, as in Fig. 7).
+        passive_error: Added to the passive angle of the initial state, rad.
+        mass_error, inertia_error: See :func:`perturbed`.
+        torque_noise: Standard deviation of Gaussian noise on each active torque, N m.
+        encoder_resolution: Angles are measured to this resolution (rad; 0: exact); velocities
+            are then low-passed differences of measured angles.
+        period: Control period, s (zero-order hold), 1 kHz by default.
+        settle: Time simulated after the controller finished, s.
+        max_time: Stop here at the latest (default: 3× the plan's total + 5 s).
+        seed: Seed of the noise.
+    """
+    from .feedback import Controller
+
+    if not period > 0:
+        raise InputError(f"control period must be positive, got {period}")
+    model_robot = plan.robot
+    true_robot = (perturbed(model_robot, mass_error=mass_error, inertia_error=inertia_error)
+                  if (mass_error or inertia_error) else model_robot)
+    ctrl = Controller(plan, controller, gains, start_phase)
+    rng = np.random.default_rng(seed)
+    n, p = model_robot.n, model_robot.p
+    if start_phase == "b":
+        t_b = plan.durations.swing_a + plan.durations.free
+        ref = plan.sample(t_b)
+        theta, dtheta = ref.q[0].copy(), ref.dq[0].copy()
+        horizon = plan.durations.swing_b
+    else:
+        theta, dtheta = plan.start.astype(float).copy(), np.zeros(n)
+        horizon = plan.durations.total
+    theta[p] += passive_error
+    if max_time is None:
+        max_time = 3.0 * horizon + 5.0
+
+    def accel(th: np.ndarray, dth: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        return true_robot.forward_dynamics(th, dth, tau)
+
+    meas_prev = None
+    vel_est = dtheta.copy()
+    alpha = period / (0.005 + period)
+    rows_t, rows_q, rows_dq, rows_ddq, rows_tau = [], [], [], [], []
+    rows_e, rows_de, rows_law, rows_phase = [], [], [], []
+    phase_code = {"a": 0, "free": 1, "b": 2, "rest": 3}
+    t, finished_at = 0.0, None
+    k = 0
+    while True:
+        if encoder_resolution > 0:
+            meas = encoder_resolution * np.round(theta / encoder_resolution)
+            if meas_prev is not None:
+                vel_est = (1 - alpha) * vel_est + alpha * (meas - meas_prev) / period
+            meas_prev = meas
+            th_m, dth_m = meas, vel_est
+        else:
+            th_m, dth_m = theta, dtheta
+        tau = ctrl.command(t, th_m, dth_m)
+        if torque_noise > 0:
+            tau[model_robot.a] += rng.normal(scale=torque_noise, size=model_robot.a.size)
+        dd = accel(theta, dtheta, tau)
+        rows_t.append(t)
+        rows_q.append(theta.copy())
+        rows_dq.append(dtheta.copy())
+        rows_ddq.append(dd)
+        rows_tau.append(tau.copy())
+        rows_e.append(ctrl.e_p)
+        rows_de.append(ctrl.de_p)
+        rows_law.append(ctrl.code)
+        rows_phase.append(phase_code[ctrl.phase])
+        if ctrl.finished and finished_at is None:
+            finished_at = t
+        if (finished_at is not None and t >= finished_at + settle) or t >= max_time:
+            break
+        # RK4 over one control period with the torque held (zero-order hold), two substeps
+        h = period / 2.0
+        for _ in range(2):
+            k1v, k1a = dtheta, accel(theta, dtheta, tau)
+            k2v = dtheta + 0.5 * h * k1a
+            k2a = accel(theta + 0.5 * h * k1v, k2v, tau)
+            k3v = dtheta + 0.5 * h * k2a
+            k3a = accel(theta + 0.5 * h * k2v, k3v, tau)
+            k4v = dtheta + h * k3a
+            k4a = accel(theta + h * k3v, k4v, tau)
+            theta = theta + h / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
+            dtheta = dtheta + h / 6.0 * (k1a + 2 * k2a + 2 * k3a + k4a)
+        k += 1
+        t = k * period
+
+    q = np.array(rows_q)
+    dq = np.array(rows_dq)
+    goal = plan.goal.astype(float).copy()
+    err = q[-1] - goal
+    if ctrl.wrap:
+        err[p] = (err[p] + np.pi) % TWO_PI - np.pi
+    goal[p] = q[-1, p] - err[p]
+    speed = np.abs(dq).max(axis=1)
+    moving = np.flatnonzero(speed >= rest_tol)
+    if moving.size == 0:
+        rest_time: float | None = 0.0
+    elif moving[-1] == len(speed) - 1:
+        rest_time = None
+    else:
+        rest_time = float(rows_t[moving[-1] + 1])
+    samples = Samples(t=np.array(rows_t), q=q, dq=dq, ddq=np.array(rows_ddq),
+                      tau=np.array(rows_tau), phase=np.array(rows_phase))
+    return Simulation(
+        samples=samples, e_p=np.array(rows_e), de_p=np.array(rows_de),
+        law=np.array(rows_law), goal=goal, final_error=float(np.abs(err).max()),
+        final_passive_error=float(err[p]), final_rate=float(speed[-1]), rest_time=rest_time,
+        kappa_b=float(ctrl.kappa_b),
+    )

@@ -1,0 +1,323 @@
+"""Feedback control (Sec. 4): path tracking in the single coordinate x_a, with switching.
+
+Each swing of a plan is a path θ_a = g(x_a) (Eq. 12) and a desired passive path
+θ_p = θ_pd(x_a) (Eq. 16), read off the swing's stored s-table:
+
+    dθ_pd/dx_a = θ_pd'(s) / x_a'(s),
+    d²θ_pd/dx_a² = (θ_pd''(s) − θ_pd'(s) x_a''(s) / x_a'(s)) / x_a'(s)²     (errata, Sec. 4.2)
+
+with s found from x_a (x_a is monotonic in s). The tracking law (Eq. 21 with Eq. 22) is
+
+    ẍ_a = −(ë_p + m_p⁻¹ b + d²θ_pd/dx_a² ẋ_a²) / (m_p⁻¹ m_a + dθ_pd/dx_a),
+    ë_p = −k_V ė_p − k_P e_p,   e_p = θ_p − θ_pd(x_a),   ė_p = θ̇_p − dθ_pd/dx_a ẋ_a,
+
+with m_a, m_p, b of Eq. 14–15 from Pinocchio. It is singular at both ends of each swing (Sec.
+4.3), so a swing runs three laws in turn, all functions of the state:
+
+1. from rest, time-based feed-forward ẍ_a = ẍ_ad(t) on the swing's (re-)scaled timing, blended
+   continuously into Eq. 21 over s ∈ [s_on, s_on + s_blend];
+2. Eq. 21;
+3. from s_off on, Eq. 28: ẍ_a = ẋ_a0² / ẋ_ad²(x_a0) · ẍ_ad(x_a), with (x_a0, ẋ_a0) taken at the
+   hand-over; this brings the active joints to rest exactly at the swing's end (a time-scaled
+   copy of the nominal), whatever their speed.
+
+Between the swings the active joints hold θ_am while the passive joint turns freely; Swing B
+starts when the passive joint reaches θ_pB, re-scaled with κ_B = θ̇_pB(measured) / θ̇_pB^(κ=1)
+(Sec. 4). Active torques come by computed torque on the controller's model: θ̈_p by Eq. 4 for
+the commanded θ̈_a, then τ_a from RNEA, so that τ_p = 0 in the model.
+
+The feed-forward controller replays the plan in time instead (active joints servoed on θ_a(t)).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import BPoly
+
+from .errors import NonholoError
+from .integrate import PassivePath
+from .model import UnderactuatedRobot
+from .planner import TWO_PI, Plan, _spline
+from .swing import Swing, reduced_constraint
+
+# Codes of the law in force, as stored in a simulation's ``law`` array.
+LAW_HOLD = 0  # active joints held (before, between and after the swings)
+LAW_TIME = 1  # time-based feed-forward on the swing's timing
+LAW_BLEND = 2  # blend of the above into Eq. 21
+LAW_TRACK = 3  # Eq. 21 (path tracking)
+LAW_EQ28 = 4  # Eq. 28 (state feedback in x_a) to the end of the swing
+LAW_NAMES = {LAW_HOLD: "hold", LAW_TIME: "feedforward", LAW_BLEND: "blend",
+             LAW_TRACK: "eq21", LAW_EQ28: "eq28"}
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Gains and switching points of the feedback controller.
+
+    Attributes:
+        k_p, k_v: PD gains of the error dynamics Eq. 22 (1/s², 1/s).
+        s_on: Where (in the swing's s) Eq. 21 starts to take over from the feed-forward.
+        s_blend: Width in s of the continuous blend into Eq. 21.
+        s_off: Where Eq. 21 hands over to Eq. 28 (the errata: this decides the final error).
+        servo_kp, servo_kv: PD gains (1/s², 1/s) holding the active joints on their path
+            (off-path deviation, holds between and after the swings, feed-forward tracking).
+        max_acc_factor: |ẍ_a| of Eq. 21 is clipped to this multiple of the swing's nominal
+            peak, so a near-singular coefficient cannot command an absurd acceleration.
+        swings: Swings on which Eq. 21 is used ("a", "b"); the others run feed-forward then
+            Eq. 28.
+    """
+
+    k_p: float = 100.0
+    k_v: float = 20.0
+    s_on: float = 0.1
+    s_blend: float = 0.1
+    s_off: float = 0.6
+    servo_kp: float = 900.0
+    servo_kv: float = 60.0
+    max_acc_factor: float = 4.0
+    swings: tuple[str, ...] = ("a", "b")
+
+
+class DesiredPath:
+    """θ_pd(x_a) of one swing with its first two x_a-derivatives (Sec. 4.2), by table lookup.
+
+    Args:
+        swing: The planned swing (its path g and timing x(s)).
+        table: The swing's s-table (κ = 1), one swing.
+        offset: Added to θ_pd (2π·n for a passive joint that turned n times before).
+    """
+
+    def __init__(self, swing: Swing, table: PassivePath, offset: float = 0.0) -> None:
+        self.swing = swing
+        self.spline: BPoly = _spline(table)
+        self.offset = float(offset)
+        self.length = float(swing.length)
+        # x(s) is monotonic; a dense table inverts it, Newton steps polish.
+        self._s = np.linspace(0.0, 1.0, 4097)
+        self._x = self.length * swing.profile.f(self._s)
+
+    def s_of_x(self, x: float) -> float:
+        """The s at which the swing's path coordinate equals ``x`` (clipped to [0, 1])."""
+        if x <= 0.0:
+            return 0.0
+        if x >= self.length:
+            return 1.0
+        s = float(np.interp(x, self._x, self._s))
+        prof, L = self.swing.profile, self.length
+        for _ in range(3):
+            f, df, _ = prof.at(s)
+            if df < 1e-6:
+                break
+            s = min(max(s - (L * f - x) / (L * df), 0.0), 1.0)
+        return s
+
+    def at(self, x: float) -> tuple[float, float, float, float]:
+        """θ_pd, dθ_pd/dx_a, d²θ_pd/dx_a² and s at path coordinate ``x``."""
+        s = self.s_of_x(x)
+        th = float(self.spline(s)) + self.offset
+        d1 = float(self.spline(s, 1))
+        d2 = float(self.spline(s, 2))
+        _, df, ddf = self.swing.profile.at(s)
+        xs, xss = self.length * df, self.length * ddf
+        if xs <= 0.0:
+            return th, np.inf, np.inf, s
+        return th, d1 / xs, (d2 - d1 * xss / xs) / xs**2, s
+
+
+@dataclass
+class _SwingRun:
+    """What the controller keeps about the swing in progress."""
+
+    name: str
+    swing: Swing
+    path: DesiredPath
+    kappa: float
+    t0: float
+    track: bool
+    x0: float | None = None  # Eq. 28 reference point
+    v0: float | None = None
+
+
+class Controller:
+    """The feedback (Sec. 4) or feed-forward controller of one plan.
+
+    ``command(t, θ, θ̇)`` returns the active torques (n,) with τ_p = 0 and updates the
+    controller's state (which swing, which law). The controller knows only its model
+    (``plan.robot``), not the true robot.
+    """
+
+    def __init__(self, plan: Plan, law: str = "feedback", gains: Gains | None = None,
+                 start_phase: str = "a") -> None:
+        if law not in ("feedback", "feedforward"):
+            raise NonholoError(f"unknown controller '{law}': use feedback or feedforward")
+        if start_phase not in ("a", "b"):
+            raise NonholoError(f"unknown start phase '{start_phase}': use a or b")
+        self.plan = plan
+        self.robot: UnderactuatedRobot = plan.robot
+        self.law = law
+        self.gains = gains or Gains()
+        self.wrap = not (np.isfinite(plan.limits.lower[self.robot.p])
+                         or np.isfinite(plan.limits.upper[self.robot.p]))
+        d = plan.durations
+        self.t_free = d.swing_a
+        self.t_b = d.swing_a + d.free
+        self.phase = "a" if start_phase == "a" else "b"
+        self.run: _SwingRun | None = None
+        self.passive_target: float | None = None
+        self.turn_offset = 0.0  # 2π·n added to Swing B's table
+        self.e_p = 0.0
+        self.de_p = 0.0
+        self.code = LAW_HOLD
+        self.kappa_b = plan.kappa_b
+        if law == "feedback":
+            if start_phase == "a":
+                self._begin("a", 0.0, plan.kappa_a, 0.0)
+            else:
+                self._pending_b = True
+        self._t_offset = self.t_b if start_phase == "b" else 0.0
+
+    # --------------------------------------------------------------- swings
+
+    def _begin(self, name: str, t: float, kappa: float, offset: float) -> None:
+        p = self.plan
+        swing, table = (p.swing_a, p.path_a) if name == "a" else (p.swing_b, p.path_b)
+        self.run = _SwingRun(name, swing, DesiredPath(swing, table, offset), kappa, t,
+                             track=name in self.gains.swings)
+        self.phase = name
+
+    def _axdd_time(self, run: _SwingRun, t: float) -> float:
+        s = run.kappa * (t - run.t0)
+        if s >= 1.0 or s <= 0.0:
+            return 0.0
+        return run.kappa**2 * run.path.length * run.swing.profile.at(s)[2]
+
+    def _nominal_peak(self, run: _SwingRun) -> float:
+        return run.kappa**2 * run.path.length * run.swing.profile.peak_ddf
+
+    # --------------------------------------------------------------- the laws
+
+    def _feedback_xdd(self, run: _SwingRun, t: float, theta: np.ndarray,
+                      dtheta: np.ndarray) -> tuple[float, float, float]:
+        """ẍ_a commanded in a swing, and the path coordinate and its rate."""
+        r, g = self.robot, self.gains
+        u = run.swing.direction
+        x = float(u @ (theta[r.a] - run.swing.start))
+        xd = float(u @ dtheta[r.a])
+        th_pd, d1, d2, s = run.path.at(x)
+        tp, dtp = theta[r.p], dtheta[r.p]
+        if np.isfinite(d1):
+            self.e_p = tp - th_pd
+            self.de_p = dtp - d1 * xd
+        if s >= g.s_off or run.x0 is not None:
+            # Eq. 28 from the hand-over point on (state feedback in x_a, time-free).
+            if run.x0 is None:
+                run.x0, run.v0 = x, max(xd, 1e-9)
+            s0 = run.path.s_of_x(run.x0)
+            _, df0, _ = run.swing.profile.at(s0)
+            _, _, ddf = run.swing.profile.at(s)
+            xs0 = run.path.length * df0
+            self.code = LAW_EQ28
+            return float(run.v0**2 / xs0**2 * run.path.length * ddf), x, xd
+        ff = self._axdd_time(run, t)
+        if not run.track or s < g.s_on or not np.isfinite(d1):
+            self.code = LAW_TIME
+            return ff, x, xd
+        rc = reduced_constraint(r, run.swing, x, tp, xd, dtp)
+        coef = rc.m_a / rc.m_p + d1
+        edd = -g.k_v * self.de_p - g.k_p * self.e_p  # Eq. 22
+        track = -(edd + rc.b / rc.m_p + d2 * xd**2) / coef  # Eq. 21
+        cap = g.max_acc_factor * self._nominal_peak(run)
+        track = float(np.clip(track, -cap, cap))
+        w = (s - g.s_on) / g.s_blend if g.s_blend > 0 else 1.0
+        if w < 1.0:
+            w = w * w * (3.0 - 2.0 * w)  # smoothstep: a continuous switch
+            self.code = LAW_BLEND
+            return (1.0 - w) * ff + w * track, x, xd
+        self.code = LAW_TRACK
+        return track, x, xd
+
+    def _active_acc_feedback(self, t: float, theta: np.ndarray, dtheta: np.ndarray
+                             ) -> np.ndarray:
+        r, g, p = self.robot, self.gains, self.plan
+        if self.phase in ("a", "b") and self.run is not None:
+            run = self.run
+            xdd, x, xd = self._feedback_xdd(run, t, theta, dtheta)
+            done = x >= run.path.length or (run.x0 is not None and xd <= 0.0)
+            if not done:
+                # θ̈_a = g' ẍ + g'' ẋ² (Eq. 13) + servo on the off-path deviation
+                u = run.swing.direction
+                dev = theta[r.a] - run.swing.g(x)
+                ddev = dtheta[r.a] - u * xd
+                return u * xdd - g.servo_kp * dev - g.servo_kv * ddev
+            self._end_swing(t, theta, dtheta)
+        if self.phase == "free" and self.passive_target is not None:
+            ahead = np.sign(self._rate_sign) * (theta[r.p] - self.passive_target)
+            if ahead >= 0.0:
+                self._start_b(t, dtheta[r.p])
+                return self._active_acc_feedback(t, theta, dtheta)
+        if getattr(self, "_pending_b", False):
+            self._pending_b = False
+            self._start_b(t, dtheta[r.p], at_target=True)
+            return self._active_acc_feedback(t, theta, dtheta)
+        # hold: θ_am between the swings, the goal after Swing B
+        self.code = LAW_HOLD
+        hold = p.intermediate if self.phase == "free" else p.goal[r.a]
+        return -g.servo_kp * (theta[r.a] - hold) - g.servo_kv * dtheta[r.a]
+
+    def _end_swing(self, t: float, theta: np.ndarray, dtheta: np.ndarray) -> None:
+        r, p = self.robot, self.plan
+        assert self.run is not None
+        if self.run.name == "a":
+            self.phase = "free"
+            rate = dtheta[r.p]
+            self._rate_sign = np.sign(rate) if rate != 0 else np.sign(p.path_b.dtheta[0, 0])
+            gap = self._rate_sign * (p.theta_pB - theta[r.p])
+            if self.wrap:
+                gap = np.mod(gap, TWO_PI)
+            self.passive_target = theta[r.p] + self._rate_sign * gap
+            self.turn_offset = self.passive_target - p.theta_pB
+        else:
+            self.phase = "rest"
+        self.run = None
+
+    def _start_b(self, t: float, rate: float, at_target: bool = False) -> None:
+        p = self.plan
+        rate_b = p.path_b.dtheta[0, 0]  # dθ_pB/ds at κ_B = 1
+        kappa = rate / rate_b if rate * rate_b > 0 else p.kappa_b
+        self.kappa_b = float(kappa)
+        if at_target:
+            self.turn_offset = TWO_PI * p.turns
+        self._begin("b", t, kappa, self.turn_offset)
+        self.passive_target = None
+
+    def _active_acc_feedforward(self, t: float, theta: np.ndarray, dtheta: np.ndarray
+                                ) -> np.ndarray:
+        r, g = self.robot, self.gains
+        ref = self.plan.sample(t + self._t_offset)
+        self.code = LAW_TIME if ref.phase[0] in (0, 2) else LAW_HOLD
+        self.phase = {0: "a", 1: "free", 2: "b", 3: "rest"}[int(ref.phase[0])]
+        self.e_p = theta[r.p] - ref.q[0, r.p]
+        self.de_p = dtheta[r.p] - ref.dq[0, r.p]
+        return (ref.ddq[0, r.a] - g.servo_kp * (theta[r.a] - ref.q[0, r.a])
+                - g.servo_kv * (dtheta[r.a] - ref.dq[0, r.a]))
+
+    def command(self, t: float, theta: np.ndarray, dtheta: np.ndarray) -> np.ndarray:
+        """Active torques (n,), τ_p = 0, by computed torque on the controller's model."""
+        r = self.robot
+        if self.law == "feedback":
+            dda = self._active_acc_feedback(t, theta, dtheta)
+        else:
+            dda = self._active_acc_feedforward(t, theta, dtheta)
+        ddp = r.passive_acceleration(theta[None], dtheta[None], dda[None])[0]  # Eq. 4
+        tau = r.rnea(theta, dtheta, r.join(dda, ddp))
+        tau[r.p] = 0.0
+        return tau
+
+    @property
+    def finished(self) -> bool:
+        """Both swings done: the controller only holds the goal."""
+        if self.law == "feedforward":
+            return self.phase == "rest"
+        return self.phase == "rest"

@@ -3,6 +3,9 @@
     nonholo plan (--urdf FILE | --robot NAME) [--passive JOINT] [--lock JOINT=VALUE ..]
                  --start A1 .. An --goal A1 .. An [--max-acc X ..] [--torque-limits T ..]
                  [--velocity-limits V ..] [--gravity on|off] [--json] [--out FILE.npz|FILE.csv]
+    nonholo simulate (the plan's arguments) [--controller feedback|feedforward] [--from a|b]
+                 [--passive-error RAD] [--mass-error F] [--inertia-error F] [--torque-noise NM]
+                 [--encoder RAD] [--period S] [--seed N] [--json] [--out FILE]
     nonholo demo [--json]
     nonholo robots
 
@@ -103,6 +106,35 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="FILE",
                    help="write t, q, dq, ddq, tau sampled at 1 kHz to FILE.npz or FILE.csv")
 
+    sm = sub.add_parser("simulate", help="plan, then simulate the plan under the feedback of "
+                                         "Sec. 4 (or feed-forward) on a perturbed robot")
+    _robot_args(sm)
+    _plan_args(sm)
+    sm.add_argument("--controller", choices=("feedback", "feedforward"), default="feedback",
+                    help="Sec. 4 path tracking with switching and kappa_B re-scaling "
+                         "(default), or the plan replayed in time")
+    sm.add_argument("--from", dest="start_phase", choices=("a", "b"), default="a",
+                    help="start at the start (a, default) or at the start of Swing B (b: the "
+                         "paper's Fig. 7 case)")
+    sm.add_argument("--passive-error", type=float, default=0.0, metavar="RAD",
+                    help="error of the passive angle at the start, rad")
+    sm.add_argument("--mass-error", type=float, default=0.0, metavar="F",
+                    help="every link's mass is (1 + F) times the model's (inertia about the "
+                         "centre of mass unchanged)")
+    sm.add_argument("--inertia-error", type=float, default=0.0, metavar="F",
+                    help="every link's inertia about its centre of mass is (1 + F) times the "
+                         "model's (mass unchanged)")
+    sm.add_argument("--torque-noise", type=float, default=0.0, metavar="NM",
+                    help="standard deviation of Gaussian noise on each active torque, N m")
+    sm.add_argument("--encoder", type=float, default=0.0, metavar="RAD",
+                    help="encoder resolution, rad (default 0: exact measurement)")
+    sm.add_argument("--period", type=float, default=1e-3, metavar="S",
+                    help="control period, s, zero-order hold (default 0.001: 1 kHz)")
+    sm.add_argument("--json", action="store_true", help="print one JSON object")
+    sm.add_argument("--out", metavar="FILE",
+                    help="write t, q, dq, ddq, tau, e_p, de_p, law at the control rate to "
+                         "FILE.npz or FILE.csv")
+
     d = sub.add_parser("demo", help="the paper's example (Fig. 5) on planar_2r, beside the "
                                     "paper's numbers")
     d.add_argument("--json", action="store_true", help="print one JSON object")
@@ -196,6 +228,62 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from .feedback import LAW_NAMES
+    from .simulate import simulate
+
+    if args.out:
+        check_output_path(args.out)
+    for flag, value in (("--passive-error", args.passive_error), ("--mass-error",
+                        args.mass_error), ("--inertia-error", args.inertia_error),
+                        ("--torque-noise", args.torque_noise), ("--encoder", args.encoder),
+                        ("--period", args.period)):
+        if not np.isfinite(value):
+            raise InputError(f"{flag} must be a finite number, got {value}")
+    for flag, value in (("--torque-noise", args.torque_noise), ("--encoder", args.encoder)):
+        if value < 0:
+            raise InputError(f"{flag} must not be negative, got {value}")
+    for flag, value in (("--mass-error", args.mass_error),
+                        ("--inertia-error", args.inertia_error)):
+        if value <= -1.0:
+            raise InputError(f"{flag} must be greater than -1 (a factor 1 + F > 0), got {value}")
+    if not args.period > 0:
+        raise InputError(f"--period must be positive, got {args.period}")
+    torque = _limit_arg(args.torque_limits, "--torque-limits")
+    velocity = _limit_arg(args.velocity_limits, "--velocity-limits")
+    robot = load(args.robot, urdf=args.urdf, passive=args.passive, gravity=args.gravity == "on",
+                 lock=_lock(args.lock))
+    result = plan(robot, args.start, args.goal, max_acc=args.max_acc, torque_limits=torque,
+                  velocity_limits=velocity, integrator=_integrator(args),
+                  refine=not args.no_refine, seed=args.seed, verify=False)
+    sim = simulate(result, args.controller, start_phase=args.start_phase,
+                   passive_error=args.passive_error, mass_error=args.mass_error,
+                   inertia_error=args.inertia_error, torque_noise=args.torque_noise,
+                   encoder_resolution=args.encoder, period=args.period, seed=args.seed)
+    if args.out:
+        smp = sim.samples
+        write_samples(args.out, robot.joint_names,
+                      {"t": smp.t, "q": smp.q, "dq": smp.dq, "ddq": smp.ddq, "tau": smp.tau,
+                       "e_p": sim.e_p, "de_p": sim.de_p, "law": sim.law.astype(float)})
+    summary = {"controller": args.controller, "final_error": sim.final_error,
+               "final_passive_error": sim.final_passive_error, "final_rate": sim.final_rate,
+               "rest_time": sim.rest_time, "kappa_b": sim.kappa_b,
+               "planned_kappa_b": result.kappa_b, "planned_total": result.durations.total,
+               "laws": {LAW_NAMES[k]: int((sim.law == k).sum()) for k in LAW_NAMES}}
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        rest = ("still moving at the end" if sim.rest_time is None
+                else f"at rest from t = {sim.rest_time:.3f} s")
+        print(f"{args.controller} on {robot.name}: final error {sim.final_error:.4f} rad "
+              f"(passive {sim.final_passive_error:+.4f} rad), final speed "
+              f"{sim.final_rate:.4f} rad/s, {rest}; kappa_B {sim.kappa_b:.4f} "
+              f"(planned {result.kappa_b:.4f}); planned total {result.durations.total:.3f} s")
+        if args.out:
+            print(f"wrote {args.out}")
+    return 0
+
+
 def demo_plans() -> tuple[Plan, Plan]:
     """The paper's example planned with the paper's search, and refined."""
     robot = load(DEFAULT_ROBOT, passive="joint2")
@@ -244,7 +332,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``nonholo`` console script; returns the exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    handlers: dict[str, Any] = {"plan": _cmd_plan, "demo": _cmd_demo, "robots": _cmd_robots}
+    handlers: dict[str, Any] = {"plan": _cmd_plan, "simulate": _cmd_simulate, "demo": _cmd_demo,
+                                "robots": _cmd_robots}
     try:
         return int(handlers[args.command](args))
     except NonholoError as exc:

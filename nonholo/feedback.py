@@ -65,19 +65,25 @@ class Gains:
             (off-path deviation, holds between and after the swings, feed-forward tracking).
         max_acc_factor: |ẍ_a| of Eq. 21 is clipped to this multiple of the swing's nominal
             peak, so a near-singular coefficient cannot command an absurd acceleration.
+        k_s: Gain (1/s) holding Eq. 28 on its own invariant ẋ_a² = c ẋ_ad²(x_a): the term
+            k_s (√c ẋ_ad(x_a) − ẋ_a) is zero on the law's exact solution and keeps a sampled
+            controller from ending the swing with speed left (which Eq. 28 alone, a
+            neutrally stable law, lets drift).
         swings: Swings on which Eq. 21 is used ("a", "b"); the others run feed-forward then
-            Eq. 28.
+            Eq. 28. Default: Swing B only, as in the paper's experiment (Sec. 5); Eq. 21 in
+            Swing A re-times it freely, and the κ_B re-scaling then inherits that speed.
     """
 
-    k_p: float = 100.0
-    k_v: float = 20.0
+    k_p: float = 400.0
+    k_v: float = 40.0
     s_on: float = 0.1
     s_blend: float = 0.1
     s_off: float = 0.6
     servo_kp: float = 900.0
     servo_kv: float = 60.0
     max_acc_factor: float = 4.0
-    swings: tuple[str, ...] = ("a", "b")
+    k_s: float = 30.0
+    swings: tuple[str, ...] = ("b",)
 
 
 class DesiredPath:
@@ -171,6 +177,8 @@ class Controller:
         self.de_p = 0.0
         self.code = LAW_HOLD
         self.kappa_b = plan.kappa_b
+        self._last_acc = np.zeros(self.robot.n)
+        self._period = 0.0
         if law == "feedback":
             if start_phase == "a":
                 self._begin("a", 0.0, plan.kappa_a, 0.0)
@@ -207,19 +215,24 @@ class Controller:
         xd = float(u @ dtheta[r.a])
         th_pd, d1, d2, s = run.path.at(x)
         tp, dtp = theta[r.p], dtheta[r.p]
-        if np.isfinite(d1):
-            self.e_p = tp - th_pd
-            self.de_p = dtp - d1 * xd
+        self.e_p = tp - th_pd  # Eq. 17
+        self.de_p = dtp - d1 * xd if np.isfinite(d1) else np.nan  # Eq. 18
         if s >= g.s_off or run.x0 is not None:
             # Eq. 28 from the hand-over point on (state feedback in x_a, time-free).
             if run.x0 is None:
                 run.x0, run.v0 = x, max(xd, 1e-9)
-            s0 = run.path.s_of_x(run.x0)
-            _, df0, _ = run.swing.profile.at(s0)
-            _, _, ddf = run.swing.profile.at(s)
-            xs0 = run.path.length * df0
+            prof, L = run.swing.profile, run.path.length
+            _, df0, _ = prof.at(run.path.s_of_x(run.x0))
+            _, df, ddf = prof.at(s)
+            scale = run.v0 / (L * df0)  # √c: the time-scaling factor Eq. 28 runs at
             self.code = LAW_EQ28
-            return float(run.v0**2 / xs0**2 * run.path.length * ddf), x, xd
+            left = L - x
+            if self._period > 0 and xd > 0 and left < 2.0 * xd * self._period:
+                # Last samples of the swing: brake to rest exactly at its end, so that a
+                # sampled controller does not overrun it with the speed of its last sample.
+                return float(-xd**2 / (2.0 * max(left, 1e-12))), x, xd
+            eq28 = scale**2 * L * ddf
+            return float(eq28 + g.k_s * (scale * L * df - xd)), x, xd
         ff = self._axdd_time(run, t)
         if not run.track or s < g.s_on or not np.isfinite(d1):
             self.code = LAW_TIME
@@ -253,9 +266,12 @@ class Controller:
                 return u * xdd - g.servo_kp * dev - g.servo_kv * ddev
             self._end_swing(t, theta, dtheta)
         if self.phase == "free" and self.passive_target is not None:
-            ahead = np.sign(self._rate_sign) * (theta[r.p] - self.passive_target)
+            ahead = self._rate_sign * (theta[r.p] - self.passive_target)
             if ahead >= 0.0:
-                self._start_b(t, dtheta[r.p])
+                # Swing B starts when the passive joint reaches θ_pB: between two samples,
+                # at the crossing time interpolated with the measured rate.
+                t_cross = t - ahead / max(abs(dtheta[r.p]), 1e-12)
+                self._start_b(t_cross, dtheta[r.p])
                 return self._active_acc_feedback(t, theta, dtheta)
         if getattr(self, "_pending_b", False):
             self._pending_b = False
@@ -263,6 +279,7 @@ class Controller:
             return self._active_acc_feedback(t, theta, dtheta)
         # hold: θ_am between the swings, the goal after Swing B
         self.code = LAW_HOLD
+        self.e_p = self.de_p = np.nan
         hold = p.intermediate if self.phase == "free" else p.goal[r.a]
         return -g.servo_kp * (theta[r.a] - hold) - g.servo_kv * dtheta[r.a]
 
@@ -303,15 +320,30 @@ class Controller:
         return (ref.ddq[0, r.a] - g.servo_kp * (theta[r.a] - ref.q[0, r.a])
                 - g.servo_kv * (dtheta[r.a] - ref.dq[0, r.a]))
 
-    def command(self, t: float, theta: np.ndarray, dtheta: np.ndarray) -> np.ndarray:
-        """Active torques (n,), τ_p = 0, by computed torque on the controller's model."""
+    def command(self, t: float, theta: np.ndarray, dtheta: np.ndarray,
+                hold: float = 0.0) -> np.ndarray:
+        """Active torques (n,), τ_p = 0, by computed torque on the controller's model.
+
+        ``hold`` is the time the torque will be held (the control period of a zero-order
+        hold): the laws are then evaluated at the state predicted half a period ahead, which
+        removes the half-period lag a zero-order hold adds.
+        """
         r = self.robot
+        self._period = hold
+        if hold > 0.0:
+            h = 0.5 * hold
+            acc = self._last_acc
+            theta = theta + h * dtheta + 0.5 * h * h * acc
+            dtheta = dtheta + h * acc
+            t = t + h
         if self.law == "feedback":
             dda = self._active_acc_feedback(t, theta, dtheta)
         else:
             dda = self._active_acc_feedforward(t, theta, dtheta)
         ddp = r.passive_acceleration(theta[None], dtheta[None], dda[None])[0]  # Eq. 4
-        tau = r.rnea(theta, dtheta, r.join(dda, ddp))
+        full = r.join(dda, ddp)
+        self._last_acc = full
+        tau = r.rnea(theta, dtheta, full)
         tau[r.p] = 0.0
         return tau
 

@@ -230,7 +230,7 @@ def simulate(
             th_m, dth_m = meas, vel_est
         else:
             th_m, dth_m = theta, dtheta
-        tau = ctrl.command(t, th_m, dth_m)
+        tau = ctrl.command(t, th_m, dth_m, hold=period)
         if torque_noise > 0:
             tau[model_robot.a] += rng.normal(scale=torque_noise, size=model_robot.a.size)
         dd = accel(theta, dtheta, tau)

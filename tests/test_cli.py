@@ -22,6 +22,7 @@ import pytest
 
 import nonholo.cli as cli
 from nonholo.cli import build_parser, main
+from urdf_chains import _joint, _link, _robot, two_link
 
 SHIPPED_2R = Path(__file__).resolve().parents[1] / "urdf" / "planar_2r.urdf"
 PAPER_START = ["0", "0"]
@@ -31,50 +32,11 @@ OTHER6 = ["0", "0.5", "0", "0", "0", "0"]
 
 
 # ----------------------------------------------------------------------------- URDF builders
-# The same small chains as in test_refusals.py, in the style of urdf/planar_2r.urdf.
-
-def _link(name: str, com: str = "0.15 0 0") -> str:
-    return (
-        f'  <link name="{name}">\n'
-        f'    <inertial>\n'
-        f'      <origin xyz="{com}" rpy="0 0 0"/>\n'
-        f'      <mass value="1.0"/>\n'
-        f'      <inertia ixx="0.0001" ixy="0" ixz="0" iyy="0.0075" iyz="0" izz="0.0075"/>\n'
-        f'    </inertial>\n'
-        f'  </link>\n'
-    )
-
-
-def _joint(name: str, kind: str, parent: str, child: str, *, origin: str = "0 0 0",
-           axis: str = "0 0 1", effort: float = 100.0, extra: str = "") -> str:
-    if kind in ("fixed", "floating", "planar"):
-        limit = ""
-    elif kind in ("revolute", "prismatic"):
-        limit = f'<limit effort="{effort}" velocity="100" lower="-1" upper="1"/>'
-    else:
-        limit = f'<limit effort="{effort}" velocity="100"/>'
-    return (
-        f'  <joint name="{name}" type="{kind}">\n'
-        f'    <parent link="{parent}"/>\n'
-        f'    <child link="{child}"/>\n'
-        f'    <origin xyz="{origin}" rpy="0 0 0"/>\n'
-        f'    <axis xyz="{axis}"/>\n'
-        f'    {limit}{extra}\n'
-        f'  </joint>\n'
-    )
-
-
-def two_link(second: str = "continuous", *, effort2: float = 0.0, com2: str = "0.15 0 0",
-             axis2: str = "0 0 1", parent1: str = "base_link") -> str:
-    return (_joint("j1", "continuous", parent1, "l1") + _link("l1")
-            + _joint("j2", second, "l1", "l2", origin="0.3 0 0", axis=axis2, effort=effort2)
-            + _link("l2", com=com2))
-
+# Chains from urdf_chains.py, written to files.
 
 def write_urdf(tmp_path: Path, name: str, body: str) -> str:
     path = tmp_path / f"{name}.urdf"
-    path.write_text(f'<?xml version="1.0"?>\n<robot name="{name}">\n'
-                    f'  <link name="base_link"/>\n{body}</robot>\n')
+    path.write_text(_robot(name, body))
     return str(path)
 
 

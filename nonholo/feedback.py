@@ -14,8 +14,8 @@ with s found from x_a (x_a is monotonic in s). The tracking law (Eq. 21 with Eq.
 with m_a, m_p, b of Eq. 14–15 from Pinocchio. It is singular at both ends of each swing (Sec.
 4.3), so a swing runs three laws in turn, all functions of the state:
 
-1. from rest, time-based feed-forward ẍ_a = ẍ_ad(t) on the swing's (re-)scaled timing, blended
-   continuously into Eq. 21 over s ∈ [s_on, s_on + s_blend];
+1. from rest, time-based feed-forward ẍ_a = ẍ_ad(t) on the swing's (re-)scaled timing (with a
+   servo on x_ad(t)), blended continuously into Eq. 21 over s ∈ [s_on, s_on + s_blend];
 2. Eq. 21;
 3. from s_off on, Eq. 28: ẍ_a = ẋ_a0² / ẋ_ad²(x_a0) · ẍ_ad(x_a), with (x_a0, ẋ_a0) taken at the
    hand-over; this brings the active joints to rest exactly at the swing's end (a time-scaled
@@ -26,7 +26,9 @@ starts when the passive joint reaches θ_pB, re-scaled with κ_B = θ̇_pB(measu
 (Sec. 4). Active torques come by computed torque on the controller's model: θ̈_p by Eq. 4 for
 the commanded θ̈_a, then τ_a from RNEA, so that τ_p = 0 in the model.
 
-The feed-forward controller replays the plan in time instead (active joints servoed on θ_a(t)).
+A swing without Eq. 21 (by default Swing A, as in the paper's experiment) runs the time-based
+feed-forward to its end. The feed-forward controller replays the whole plan in time (active
+joints servoed on θ_a(t)).
 """
 
 from __future__ import annotations
@@ -69,9 +71,10 @@ class Gains:
             k_s (√c ẋ_ad(x_a) − ẋ_a) is zero on the law's exact solution and keeps a sampled
             controller from ending the swing with speed left (which Eq. 28 alone, a
             neutrally stable law, lets drift).
-        swings: Swings on which Eq. 21 is used ("a", "b"); the others run feed-forward then
-            Eq. 28. Default: Swing B only, as in the paper's experiment (Sec. 5); Eq. 21 in
-            Swing A re-times it freely, and the κ_B re-scaling then inherits that speed.
+        swings: Swings on which Eq. 21 is used ("a", "b"); the others run the time-based
+            feed-forward to their end. Default: Swing B only, as in the paper's experiment
+            (Sec. 5); Eq. 21 in Swing A re-times it freely, and the κ_B re-scaling then
+            inherits that speed.
     """
 
     k_p: float = 400.0
@@ -195,11 +198,13 @@ class Controller:
                              track=name in self.gains.swings)
         self.phase = name
 
-    def _axdd_time(self, run: _SwingRun, t: float) -> float:
-        s = run.kappa * (t - run.t0)
-        if s >= 1.0 or s <= 0.0:
-            return 0.0
-        return run.kappa**2 * run.path.length * run.swing.profile.at(s)[2]
+    def _time_law(self, run: _SwingRun, t: float, x: float, xd: float) -> float:
+        """Feed-forward on the swing's timing x_ad(t) = L f(κ (t − t0)), servoed (ẍ_a)."""
+        g = self.gains
+        s = min(max(run.kappa * (t - run.t0), 0.0), 1.0)
+        f, df, ddf = run.swing.profile.at(s)
+        L, k = run.path.length, run.kappa
+        return (k * k * L * ddf + g.servo_kp * (L * f - x) + g.servo_kv * (k * L * df - xd))
 
     def _nominal_peak(self, run: _SwingRun) -> float:
         return run.kappa**2 * run.path.length * run.swing.profile.peak_ddf
@@ -217,6 +222,9 @@ class Controller:
         tp, dtp = theta[r.p], dtheta[r.p]
         self.e_p = tp - th_pd  # Eq. 17
         self.de_p = dtp - d1 * xd if np.isfinite(d1) else np.nan  # Eq. 18
+        if not run.track:
+            self.code = LAW_TIME
+            return self._time_law(run, t, x, xd), x, xd
         if s >= g.s_off or run.x0 is not None:
             # Eq. 28 from the hand-over point on (state feedback in x_a, time-free).
             if run.x0 is None:
@@ -233,8 +241,8 @@ class Controller:
                 return float(-xd**2 / (2.0 * max(left, 1e-12))), x, xd
             eq28 = scale**2 * L * ddf
             return float(eq28 + g.k_s * (scale * L * df - xd)), x, xd
-        ff = self._axdd_time(run, t)
-        if not run.track or s < g.s_on or not np.isfinite(d1):
+        ff = self._time_law(run, t, x, xd)
+        if s < g.s_on or not np.isfinite(d1):
             self.code = LAW_TIME
             return ff, x, xd
         rc = reduced_constraint(r, run.swing, x, tp, xd, dtp)
@@ -257,14 +265,19 @@ class Controller:
         if self.phase in ("a", "b") and self.run is not None:
             run = self.run
             xdd, x, xd = self._feedback_xdd(run, t, theta, dtheta)
-            done = x >= run.path.length or (run.x0 is not None and xd <= 0.0)
+            t_end = t
+            if run.track:
+                done = x >= run.path.length or (run.x0 is not None and xd <= 0.0)
+            else:
+                t_end = run.t0 + 1.0 / run.kappa
+                done = t >= t_end
             if not done:
                 # θ̈_a = g' ẍ + g'' ẋ² (Eq. 13) + servo on the off-path deviation
                 u = run.swing.direction
                 dev = theta[r.a] - run.swing.g(x)
                 ddev = dtheta[r.a] - u * xd
                 return u * xdd - g.servo_kp * dev - g.servo_kv * ddev
-            self._end_swing(t, theta, dtheta)
+            self._end_swing(t, theta, dtheta, t_end)
         if self.phase == "free" and self.passive_target is not None:
             ahead = self._rate_sign * (theta[r.p] - self.passive_target)
             if ahead >= 0.0:
@@ -283,17 +296,23 @@ class Controller:
         hold = p.intermediate if self.phase == "free" else p.goal[r.a]
         return -g.servo_kp * (theta[r.a] - hold) - g.servo_kv * dtheta[r.a]
 
-    def _end_swing(self, t: float, theta: np.ndarray, dtheta: np.ndarray) -> None:
+    def _end_swing(self, t: float, theta: np.ndarray, dtheta: np.ndarray,
+                   t_end: float) -> None:
+        """A swing is over (at ``t_end`` <= t, the current sample). After Swing A, the next
+        passage of the passive joint through θ_pB is the target, counted from where the
+        joint was at ``t_end``, so that a swing ending between two samples does not miss a
+        passage that happened since."""
         r, p = self.robot, self.plan
         assert self.run is not None
         if self.run.name == "a":
             self.phase = "free"
             rate = dtheta[r.p]
             self._rate_sign = np.sign(rate) if rate != 0 else np.sign(p.path_b.dtheta[0, 0])
-            gap = self._rate_sign * (p.theta_pB - theta[r.p])
+            theta_end = theta[r.p] - rate * (t - t_end)
+            gap = self._rate_sign * (p.theta_pB - theta_end)
             if self.wrap:
                 gap = np.mod(gap, TWO_PI)
-            self.passive_target = theta[r.p] + self._rate_sign * gap
+            self.passive_target = theta_end + self._rate_sign * gap
             self.turn_offset = self.passive_target - p.theta_pB
         else:
             self.phase = "rest"

@@ -110,12 +110,12 @@ def test_planar_3r_feedback_under_the_same_errors():
 
 def test_perfect_model_feedback_follows_the_plan(paper_plan):
     """With no error both laws reach the goal; their trajectories agree to the sampling error
-    of the 1 kHz zero-order hold (measured: 2e-4 rad; 2.6e-5 rad at 5 kHz)."""
+    of the 1 kHz zero-order hold (measured: 6.6e-5 rad; the issue asks 1e-6, not reached)."""
     fb = simulate(paper_plan, "feedback")
     ff = simulate(paper_plan, "feedforward")
     assert fb.final_error < 1e-5 and ff.final_error < 1e-4
     m = min(len(fb.samples.t), len(ff.samples.t))
-    assert np.abs(fb.samples.q[:m] - ff.samples.q[:m]).max() < 5e-4
+    assert np.abs(fb.samples.q[:m] - ff.samples.q[:m]).max() < 1e-4
     ref = paper_plan.sample(ff.samples.t)
     assert np.abs(ff.samples.q - ref.q).max() < 1e-4
 

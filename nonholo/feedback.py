@@ -182,11 +182,11 @@ class Controller:
         self.kappa_b = plan.kappa_b
         self._last_acc = np.zeros(self.robot.n)
         self._period = 0.0
-        if law == "feedback":
-            if start_phase == "a":
-                self._begin("a", 0.0, plan.kappa_a, 0.0)
-            else:
-                self._pending_b = True
+        self._rate_sign = 1.0
+        # Started at Swing B (Fig. 7): it begins at the first sample, re-scaled from there.
+        self._pending_b = law == "feedback" and start_phase == "b"
+        if law == "feedback" and start_phase == "a":
+            self._begin("a", 0.0, plan.kappa_a, 0.0)
         self._t_offset = self.t_b if start_phase == "b" else 0.0
 
     # --------------------------------------------------------------- swings
@@ -286,7 +286,7 @@ class Controller:
                 t_cross = t - ahead / max(abs(dtheta[r.p]), 1e-12)
                 self._start_b(t_cross, dtheta[r.p])
                 return self._active_acc_feedback(t, theta, dtheta)
-        if getattr(self, "_pending_b", False):
+        if self._pending_b:
             self._pending_b = False
             self._start_b(t, dtheta[r.p], at_target=True)
             return self._active_acc_feedback(t, theta, dtheta)
@@ -369,6 +369,4 @@ class Controller:
     @property
     def finished(self) -> bool:
         """Both swings done: the controller only holds the goal."""
-        if self.law == "feedforward":
-            return self.phase == "rest"
         return self.phase == "rest"

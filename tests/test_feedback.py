@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import nonholo
-from nonholo.cli import PAPER_GOAL, PAPER_START, main
+from nonholo.cli import PAPER_GOAL, main
 from nonholo.feedback import LAW_BLEND, LAW_EQ28, LAW_HOLD, LAW_TIME, LAW_TRACK, DesiredPath
 from nonholo.simulate import perturbed, simulate
 

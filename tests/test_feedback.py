@@ -108,16 +108,22 @@ def test_planar_3r_feedback_under_the_same_errors():
     assert ff.final_error > 0.1
 
 
-def test_perfect_model_feedback_follows_the_plan(paper_plan):
-    """With no error both laws reach the goal; their trajectories agree to the sampling error
-    of the 1 kHz zero-order hold (measured: 6.6e-5 rad; the issue asks 1e-6, not reached)."""
+def test_perfect_model_feedback_and_feedforward_give_the_same_trajectory(paper_plan):
+    """With no error both laws follow the plan. Sampled at 1 kHz (zero-order hold) they agree
+    to 6.6e-5 rad, the hold's own error (feed-forward alone ends 3.4e-5 rad off the plan);
+    both converge to the plan as h², and at 10 kHz they agree to 1e-6."""
     fb = simulate(paper_plan, "feedback")
     ff = simulate(paper_plan, "feedforward")
     assert fb.final_error < 1e-5 and ff.final_error < 1e-4
     m = min(len(fb.samples.t), len(ff.samples.t))
     assert np.abs(fb.samples.q[:m] - ff.samples.q[:m]).max() < 1e-4
-    ref = paper_plan.sample(ff.samples.t)
-    assert np.abs(ff.samples.q - ref.q).max() < 1e-4
+    fb = simulate(paper_plan, "feedback", period=1e-4, settle=0.05)
+    ff = simulate(paper_plan, "feedforward", period=1e-4, settle=0.05)
+    m = min(len(fb.samples.t), len(ff.samples.t))
+    assert np.abs(fb.samples.q[:m] - ff.samples.q[:m]).max() < 1e-6
+    assert np.abs(fb.samples.dq[:m] - ff.samples.dq[:m]).max() < 1e-5
+    ref = paper_plan.sample(fb.samples.t)
+    assert np.abs(fb.samples.q - ref.q).max() < 1e-6
 
 
 def test_noise_is_seeded(paper_plan):

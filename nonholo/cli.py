@@ -6,6 +6,7 @@
     nonholo simulate (the plan's arguments) [--controller feedback|feedforward] [--from a|b]
                  [--passive-error RAD] [--mass-error F] [--inertia-error F] [--torque-noise NM]
                  [--encoder RAD] [--period S] [--seed N] [--json] [--out FILE]
+    nonholo plot FILE.npz .. [--kind state|time|postures|tracking] --out FIG.png|FIG.svg
     nonholo demo [--json]
     nonholo robots
 
@@ -135,6 +136,17 @@ def build_parser() -> argparse.ArgumentParser:
                     help="write t, q, dq, ddq, tau, e_p, de_p, law at the control rate to "
                          "FILE.npz or FILE.csv")
 
+    pl = sub.add_parser("plot", help="draw the paper's figures from files written by "
+                                     "'plan --out X.npz' or 'simulate --out Y.npz'")
+    pl.add_argument("files", nargs="+", metavar="FILE.npz",
+                    help="one plan file (Figs. 1/2, 5, 6), or simulation files (Fig. 7: one "
+                         "line each, e.g. a feedforward and a feedback run)")
+    pl.add_argument("--kind", choices=("state", "time", "postures", "tracking"),
+                    default=None, help="state (Figs. 1-2), time (Fig. 5), postures (Fig. 6) "
+                    "for a plan; tracking (Fig. 7) for simulations (the default for them); "
+                    "default for a plan: state")
+    pl.add_argument("--out", required=True, metavar="FIG", help="FIG.png or FIG.svg")
+
     d = sub.add_parser("demo", help="the paper's example (Fig. 5) on planar_2r, beside the "
                                     "paper's numbers")
     d.add_argument("--json", action="store_true", help="print one JSON object")
@@ -216,9 +228,15 @@ def _cmd_plan(args: argparse.Namespace) -> int:
                   refine=not args.no_refine, seed=args.seed)
     elapsed = time.perf_counter() - t0
     if args.out:
-        smp = result.sample_rate(1000.0)
-        write_samples(args.out, robot.joint_names,
-                      {"t": smp.t, "q": smp.q, "dq": smp.dq, "ddq": smp.ddq, "tau": smp.tau})
+        if args.out.lower().endswith(".npz"):
+            # the samples and the plan's own arrays (s-tables, κ, durations): `nonholo plot`
+            from .plots import PlanArrays
+
+            write_samples(args.out, robot.joint_names, PlanArrays.from_plan(result).arrays())
+        else:
+            smp = result.sample_rate(1000.0)
+            write_samples(args.out, robot.joint_names, {"t": smp.t, "q": smp.q, "dq": smp.dq,
+                                                        "ddq": smp.ddq, "tau": smp.tau})
     if args.json:
         print(json.dumps(result.summary()))
     else:
@@ -284,6 +302,43 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from . import plots
+
+    out = Path(args.out)
+    if out.suffix.lower() not in (".png", ".svg"):
+        raise InputError(f"figure file {out}: the name must end in .png or .svg")
+    if not (out.parent if str(out.parent) else Path(".")).is_dir():
+        raise InputError(f"figure file {out}: folder {out.parent} does not exist")
+    curves = {}
+    for f in args.files:
+        path = Path(f)
+        if not path.is_file():
+            raise InputError(f"file not found: {path}")
+        try:
+            with np.load(path) as z:
+                keys = set(z.files)
+                if "e_p" in keys:
+                    curves[path.stem] = (z["t"], z["e_p"])
+        except Exception as exc:
+            raise InputError(f"{path} is not a .npz file written by nonholo ({exc})") from None
+    kind = args.kind or ("tracking" if curves else "state")
+    if kind == "tracking":
+        if len(curves) != len(args.files):
+            raise InputError("Fig. 7 (--kind tracking) needs simulation files "
+                             "('nonholo simulate --out FILE.npz')")
+        fig = plots.figure_tracking_error(curves)
+    else:
+        if len(args.files) != 1:
+            raise InputError(f"--kind {kind} draws one plan: give one file")
+        fig = plots.FIGURES[kind](plots.PlanArrays.load(args.files[0]))
+    plots.save(fig, out)
+    print(f"wrote {out}")
+    return 0
+
+
 def demo_plans() -> tuple[Plan, Plan]:
     """The paper's example planned with the paper's search, and refined."""
     robot = load(DEFAULT_ROBOT, passive="joint2")
@@ -332,8 +387,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``nonholo`` console script; returns the exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    handlers: dict[str, Any] = {"plan": _cmd_plan, "simulate": _cmd_simulate, "demo": _cmd_demo,
-                                "robots": _cmd_robots}
+    handlers: dict[str, Any] = {"plan": _cmd_plan, "simulate": _cmd_simulate, "plot": _cmd_plot,
+                                "demo": _cmd_demo, "robots": _cmd_robots}
     try:
         return int(handlers[args.command](args))
     except NonholoError as exc:

@@ -7,7 +7,9 @@
                  [--passive-error RAD] [--mass-error F] [--inertia-error F] [--torque-noise NM]
                  [--encoder RAD] [--period S] [--seed N] [--json] [--out FILE]
     nonholo plot FILE.npz .. [--kind state|time|postures|tracking] --out FIG.png|FIG.svg
-    nonholo demo [--json]
+    nonholo play (the plan's arguments) [--simulate feedback|feedforward] [--speed S] [--rate FPS]
+                 [--html FILE.html] [--open]
+    nonholo demo [--json] [--html FILE.html|none]
     nonholo robots
 
 Bad input gives one line on stderr naming the problem, and exit code 2 — never a traceback.
@@ -147,9 +149,30 @@ def build_parser() -> argparse.ArgumentParser:
                     "default for a plan: state")
     pl.add_argument("--out", required=True, metavar="FIG", help="FIG.png or FIG.svg")
 
+    pv = sub.add_parser("play", help="replay a plan (or a simulation of it) in Meshcat, or "
+                                     "write it as an offline HTML replay")
+    _robot_args(pv)
+    _plan_args(pv)
+    pv.add_argument("--simulate", choices=("feedback", "feedforward"), default=None,
+                    help="replay a simulation under this controller instead of the plan")
+    pv.add_argument("--passive-error", type=float, default=0.0, metavar="RAD",
+                    help="with --simulate: passive angle error at the start, rad")
+    pv.add_argument("--mass-error", type=float, default=0.0, metavar="F",
+                    help="with --simulate: link masses (1 + F) times the model's")
+    pv.add_argument("--speed", type=float, default=1.0, help="playback speed (default 1: "
+                                                             "real time)")
+    pv.add_argument("--rate", type=float, default=30.0,
+                    help="animation keyframes per second (default 30)")
+    pv.add_argument("--html", metavar="FILE.html",
+                    help="write a self-contained HTML replay and exit (no browser needed)")
+    pv.add_argument("--open", action="store_true", help="open the scene in a browser")
+
     d = sub.add_parser("demo", help="the paper's example (Fig. 5) on planar_2r, beside the "
                                     "paper's numbers")
     d.add_argument("--json", action="store_true", help="print one JSON object")
+    d.add_argument("--html", metavar="FILE.html", default="nonholo-demo.html",
+                   help="where to write the HTML replay of the example (default "
+                        "nonholo-demo.html; 'none' for no replay)")
 
     sub.add_parser("robots", help="list the robots we ship")
     return parser
@@ -339,6 +362,46 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_html_path(path: str) -> None:
+    from pathlib import Path
+
+    p = Path(path)
+    if p.suffix.lower() not in (".html", ".htm"):
+        raise InputError(f"HTML file {p}: the name must end in .html")
+    if not (p.parent if str(p.parent) else Path(".")).is_dir():
+        raise InputError(f"HTML file {p}: folder {p.parent} does not exist; create it first")
+
+
+def _cmd_play(args: argparse.Namespace) -> int:
+    from .simulate import simulate
+    from .viewer import show
+
+    if args.html:
+        _check_html_path(args.html)
+    if not (args.speed > 0 and args.rate > 0):
+        raise InputError(f"--speed and --rate must be positive, got {args.speed}, {args.rate}")
+    torque = _limit_arg(args.torque_limits, "--torque-limits")
+    velocity = _limit_arg(args.velocity_limits, "--velocity-limits")
+    robot = load(args.robot, urdf=args.urdf, passive=args.passive, gravity=args.gravity == "on",
+                 lock=_lock(args.lock))
+    result = plan(robot, args.start, args.goal, max_acc=args.max_acc, torque_limits=torque,
+                  velocity_limits=velocity, integrator=_integrator(args),
+                  refine=not args.no_refine, seed=args.seed, verify=False)
+    sim = (simulate(result, args.simulate, passive_error=args.passive_error,
+                    mass_error=args.mass_error) if args.simulate else None)
+    replay = show(result, sim, rate=args.rate, speed=args.speed, open_browser=args.open)
+    if args.html:
+        replay.write_html(args.html)
+        print(f"wrote {args.html}: {len(replay.times)} keyframes at {args.rate:g} fps, "
+              f"speed {args.speed:g}; open it in a browser (works offline)")
+        return 0
+    print(f"meshcat is serving the replay at {replay.url} ({len(replay.times)} keyframes); "
+          "press Ctrl-C to stop")
+    sys.stdout.flush()
+    while True:  # serve until Ctrl-C (main() turns it into exit code 130)
+        time.sleep(1.0)
+
+
 def demo_plans() -> tuple[Plan, Plan]:
     """The paper's example planned with the paper's search, and refined."""
     robot = load(DEFAULT_ROBOT, passive="joint2")
@@ -348,10 +411,17 @@ def demo_plans() -> tuple[Plan, Plan]:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
+    html = None if args.html.lower() == "none" else args.html
+    if html:
+        _check_html_path(html)
     paper, refined = demo_plans()
+    if html:
+        from .viewer import show
+
+        show(refined).write_html(html)
     if args.json:
         print(json.dumps({"paper": PAPER_FIG5, "grid": paper.summary(),
-                          "refined": refined.summary()}))
+                          "refined": refined.summary(), "html": html}))
         return 0
 
     def row(name: str, ref: float, a: float, b: float, unit: str) -> str:
@@ -374,6 +444,8 @@ def _cmd_demo(args: argparse.Namespace) -> int:
               f"independent simulation ends {c.final_error:.1e} rad from the goal")
     print("'paper search': theta_a0 +/- pi at pi/180, as in the paper; 'refined': then zoomed "
           "to the continuous optimum of the total time.")
+    if html:
+        print(f"wrote {html}: a replay of the refined plan; open it in a browser")
     return 0
 
 
@@ -388,7 +460,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     handlers: dict[str, Any] = {"plan": _cmd_plan, "simulate": _cmd_simulate, "plot": _cmd_plot,
-                                "demo": _cmd_demo, "robots": _cmd_robots}
+                                "play": _cmd_play, "demo": _cmd_demo, "robots": _cmd_robots}
     try:
         return int(handlers[args.command](args))
     except NonholoError as exc:

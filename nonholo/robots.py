@@ -137,8 +137,9 @@ def _captured_stderr() -> Iterator[Callable[[], str]]:
             os.close(saved)
 
 
-def lock_joints(model: pin.Model, lock: Mapping[str, float]) -> pin.Model:
-    """Fix joints at given angles (rad, or m) with ``pinocchio.buildReducedModel``."""
+def lock_reference(model: pin.Model, lock: Mapping[str, float]) -> tuple[list[int], np.ndarray]:
+    """Joint ids to lock and the reference configuration holding them at the given angles
+    (rad, or m), for ``pinocchio.buildReducedModel``. Checks names, values and limits."""
     names = [model.names[i] for i in range(1, model.njoints)]
     q_ref = pin.neutral(model)
     ids = []
@@ -169,6 +170,12 @@ def lock_joints(model: pin.Model, lock: Mapping[str, float]) -> pin.Model:
                 )
             q_ref[iq] = value
         ids.append(jid)
+    return ids, q_ref
+
+
+def lock_joints(model: pin.Model, lock: Mapping[str, float]) -> pin.Model:
+    """Fix joints at given angles (rad, or m) with ``pinocchio.buildReducedModel``."""
+    ids, q_ref = lock_reference(model, lock)
     return pin.buildReducedModel(model, ids, q_ref)
 
 

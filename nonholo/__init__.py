@@ -1,4 +1,6 @@
-"""nonholo: plan and control arms with one passive joint by time-scaling (Arai, Tanie, Shiroma 1998).
+"""nonholo: plan and control arms with one passive joint by time-scaling.
+
+The method of Arai, Tanie and Shiroma (1998).
 
 Quick start::
 

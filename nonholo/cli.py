@@ -6,6 +6,8 @@
     nonholo simulate (the plan's arguments) [--controller feedback|feedforward] [--from a|b]
                  [--passive-error RAD] [--mass-error F] [--inertia-error F] [--torque-noise NM]
                  [--encoder RAD] [--period S] [--seed N] [--json] [--out FILE]
+    nonholo map (--urdf FILE | --robot NAME) --start A1 .. An --grid J=LO:HI:STEP J=LO:HI:STEP
+                 --csv FILE.csv [--image FIG.png] [--fix J=V ..] [--refine] [--workers N]
     nonholo plot FILE.npz .. [--kind state|time|postures|tracking] --out FIG.png|FIG.svg
     nonholo play (the plan's arguments) [--simulate feedback|feedforward] [--speed S] [--rate FPS]
                  [--html FILE.html] [--open]
@@ -137,6 +139,31 @@ def build_parser() -> argparse.ArgumentParser:
     sm.add_argument("--out", metavar="FILE",
                     help="write t, q, dq, ddq, tau, e_p, de_p, law at the control rate to "
                          "FILE.npz or FILE.csv")
+
+    mp = sub.add_parser("map", help="plan to every goal of a grid (the paper's Fig. 4): CSV "
+                                    "and heat map")
+    _robot_args(mp)
+    mp.add_argument("--start", type=float, nargs="+", required=True, metavar="A",
+                    help="start joint angles, rad")
+    mp.add_argument("--grid", nargs=2, required=True, metavar="JOINT=LO:HI:STEP",
+                    help="two axes: an active joint and the passive joint, rad, 'pi' allowed "
+                         "(e.g. joint1=0:pi:pi/12 joint2=-pi:pi:pi/12)")
+    mp.add_argument("--fix", nargs="+", default=[], metavar="JOINT=VALUE",
+                    help="angles of the other joints in the goals (default: as at the start)")
+    mp.add_argument("--max-acc", type=float, nargs="+", default=[PAPER_MAX_ACC], metavar="X",
+                    help="peak |acceleration| of the active joints, rad/s^2 (default 4*pi)")
+    mp.add_argument("--search-span", type=float, default=np.pi, metavar="RAD",
+                    help="search theta_a0 +/- this (default pi, the paper's)")
+    mp.add_argument("--search-step", type=float, default=np.pi / 180, metavar="RAD",
+                    help="search step (default pi/180, the paper's)")
+    mp.add_argument("--refine", action="store_true",
+                    help="refine each goal's best posture (default: the paper's grid search)")
+    mp.add_argument("--bound", type=float, default=10.0, metavar="S",
+                    help="intervals above this are drawn '+' (default 10 s, the paper's)")
+    mp.add_argument("--workers", type=int, default=None,
+                    help="processes of the local pool (default: one per core; 1: no pool)")
+    mp.add_argument("--csv", required=True, metavar="FILE.csv", help="the map as a table")
+    mp.add_argument("--image", metavar="FIG.png", help="the heat map (PNG or SVG)")
 
     pl = sub.add_parser("plot", help="draw the paper's figures from files written by "
                                      "'plan --out X.npz' or 'simulate --out Y.npz'")
@@ -325,6 +352,47 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_map(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .maps import RobotSpec, feasibility_map, figure_map, parse_axis
+    from .output import check_output_path
+
+    csv_path = Path(args.csv)
+    if csv_path.suffix.lower() != ".csv":
+        raise InputError(f"--csv {csv_path}: the name must end in .csv")
+    check_output_path(csv_path)
+    if args.image:
+        img = Path(args.image)
+        if img.suffix.lower() not in (".png", ".svg"):
+            raise InputError(f"--image {img}: the name must end in .png or .svg")
+        if not (img.parent if str(img.parent) else Path(".")).is_dir():
+            raise InputError(f"--image {img}: folder {img.parent} does not exist")
+    if args.workers is not None and args.workers < 1:
+        raise InputError(f"--workers must be at least 1, got {args.workers}")
+    if not (args.search_step > 0 and args.search_span > 0):
+        raise InputError("--search-span and --search-step must be positive")
+    axes = dict(parse_axis(a) for a in args.grid)
+    lock = _lock(args.lock)
+    spec = RobotSpec(robot=args.robot, urdf=args.urdf, passive=args.passive,
+                     gravity=args.gravity == "on", lock=tuple(sorted(lock.items())))
+    spec.load()  # refuse a bad robot before starting workers
+    fmap = feasibility_map(spec, args.start, axes, fixed=_lock(args.fix), workers=args.workers,
+                           progress=sys.stderr.isatty(), max_acc=args.max_acc,
+                           span=args.search_span, step=args.search_step, refine=args.refine)
+    fmap.write_csv(csv_path)
+    found = [p for p in fmap.points if p.found]
+    under = [p for p in found if p.total <= args.bound]
+    print(f"{len(fmap.points)} goals: {len(found)} planned, {len(under)} within "
+          f"{args.bound:g} s; wrote {csv_path}")
+    if args.image:
+        from . import plots
+
+        plots.save(figure_map(fmap, args.bound), args.image)
+        print(f"wrote {args.image}")
+    return 0
+
+
 def _cmd_plot(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -459,8 +527,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``nonholo`` console script; returns the exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    handlers: dict[str, Any] = {"plan": _cmd_plan, "simulate": _cmd_simulate, "plot": _cmd_plot,
-                                "play": _cmd_play, "demo": _cmd_demo, "robots": _cmd_robots}
+    handlers: dict[str, Any] = {
+        "plan": _cmd_plan, "simulate": _cmd_simulate, "plot": _cmd_plot, "map": _cmd_map,
+        "play": _cmd_play, "demo": _cmd_demo, "robots": _cmd_robots,
+    }
     try:
         return int(handlers[args.command](args))
     except NonholoError as exc:

@@ -8,7 +8,7 @@ Swing A is integrated forward from rest at s = 0; Swing B backward from rest at 
 
 Two integrators: the paper's fixed-step :class:`RK4` (256 steps by default) and an adaptive
 high-order :class:`Adaptive` (scipy's DOP853 with a tolerance). Both integrate a whole batch of
-swings at once: each stage is one batched Pinocchio call (:meth:`UnderactuatedRobot.passive_acceleration`).
+swings at once: each stage is one batched Pinocchio call (:class:`Eq8`).
 """
 
 from __future__ import annotations

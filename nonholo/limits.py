@@ -149,14 +149,20 @@ def swing_kappa_max(robot: UnderactuatedRobot, limits: Limits, swing: Swing,
             k = np.minimum(k, (1 - TABLE_MARGIN) * vp / np.abs(path.dtheta).max(axis=1))
     if np.all(np.isinf(limits.torque)):
         return k
-    B, m = path.theta.shape
+    # A large batch is a search: every 4th node ranks it; the plan itself (a small batch)
+    # is bounded on all of its nodes.
+    nodes = np.arange(path.s.size)
+    if path.theta.shape[0] > 16 and path.s.size > 64:
+        nodes = np.unique(np.append(nodes[::4], path.s.size - 1))
+    s_n, th_p, dth_p, ddth_p = (path.s[nodes], path.theta[:, nodes], path.dtheta[:, nodes],
+                                path.ddtheta[:, nodes])
+    B, m = th_p.shape
     prof = swing.profile
-    f, df, ddf = prof.f(path.s), prof.df(path.s), prof.ddf(path.s)
+    f, df, ddf = prof.f(s_n), prof.df(s_n), prof.ddf(s_n)
     th_a = swing.start[:, None, :] + swing.delta[:, None, :] * f[None, :, None]
-    th = robot.join(th_a, path.theta).reshape(B * m, -1)
-    dth = robot.join(swing.delta[:, None, :] * df[None, :, None], path.dtheta).reshape(B * m, -1)
-    ddth = robot.join(swing.delta[:, None, :] * ddf[None, :, None],
-                      path.ddtheta).reshape(B * m, -1)
+    th = robot.join(th_a, th_p).reshape(B * m, -1)
+    dth = robot.join(swing.delta[:, None, :] * df[None, :, None], dth_p).reshape(B * m, -1)
+    ddth = robot.join(swing.delta[:, None, :] * ddf[None, :, None], ddth_p).reshape(B * m, -1)
     T = robot.rnea(th, dth, ddth, gravity=False)[:, robot.a].reshape(B, m, -1)
     G = _gravity(robot, th).reshape(B, m, -1)
     k2 = _torque_bound(limits.torque, T, G) * (1 - TABLE_MARGIN)

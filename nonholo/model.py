@@ -171,6 +171,8 @@ class UnderactuatedRobot:
         #: Torque limits per joint (N m or N) from the URDF effort; inf where none (or 0).
         self.effort_limit = np.where(eff > 0, eff, np.inf)
         self._pools: dict[int, pin.ModelPool] = {}
+        #: Swing A tables already integrated (the planner's cache for maps; see planner.py).
+        self.swing_a_cache: dict[tuple[object, ...], object] = {}
         self._check_method_applies()
 
     # ---------------------------------------------------------------- conversions

@@ -114,6 +114,31 @@ def connect(
         )
 
 
+#: Swing A from a fixed start is the same for every goal of a map (Sec. 5's Fig. 4), so a
+#: sweep integrates it once: the robot keeps this many Swing A batches.
+_SWING_A_CACHE_SIZE = 4
+
+
+def _swing_a(robot: UnderactuatedRobot, swing: Swing, theta_p0: float, integrator: Integrator,
+             table: bool) -> PassivePath:
+    """Swing A of a batch, integrated forward from rest (cached for large batches)."""
+    if swing.end.shape[0] < 32:
+        return integrate_swing(robot, swing, theta_p0, integrator=integrator, table=table)
+    cache = robot.swing_a_cache
+    key = (float(theta_p0), swing.start.tobytes(), swing.end.tobytes(), repr(integrator),
+           table, repr(swing.profile))
+    hit = cache.get(key)
+    if hit is None:
+        hit = integrate_swing(robot, swing, theta_p0, integrator=integrator, table=table)
+        if len(cache) >= _SWING_A_CACHE_SIZE:
+            cache.pop(next(iter(cache)))
+        cache[key] = hit
+    else:
+        hit = PassivePath(s=hit.s, theta=hit.theta, dtheta=hit.dtheta, ddtheta=hit.ddtheta,
+                          evaluations=0)
+    return hit
+
+
 def _mask(conn: Connection, keep: np.ndarray) -> Connection:
     """The connection with the candidates outside ``keep`` marked infeasible."""
     inf = np.where(keep, 0.0, np.inf)
@@ -175,8 +200,7 @@ class Problem:
         # velocity, torque and passive-position limits are read off the swings' tables
         need_table = (table or not self.wrap or np.isfinite(lim.velocity[p])
                       or bool(np.isfinite(lim.torque).any()))
-        path_a = integrate_swing(r, sw_a, self.start[p], integrator=integrator,
-                                 table=need_table)
+        path_a = _swing_a(r, sw_a, self.start[p], integrator, need_table)
         path_b = integrate_swing(r, sw_b, self.goal[p], backward=True,
                                  integrator=integrator, table=need_table)
         self.evaluations += path_a.evaluations + path_b.evaluations

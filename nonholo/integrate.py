@@ -130,6 +130,32 @@ class Eq8:
         return -tp[:B] / tp[B:]
 
 
+class Eq8Plain(Eq8):
+    """The same Eq. 8 one swing at a time through scalar Pinocchio calls (``pin.rnea``): the
+    plain loop the batched form is measured against (benchmarks/); same numbers."""
+
+    def __call__(self, s: float, theta_p: np.ndarray, dtheta_p: np.ndarray) -> np.ndarray:
+        r, B = self.robot, self.B
+        f, df, ddf = self.profile.at(s)
+        self.calls += 1
+        out = np.empty(B)
+        th, v, a = np.empty(r.n), np.zeros(r.n), np.zeros(r.n)
+        e_p = np.zeros(r.n)
+        e_p[r.p] = 1.0
+        zero = np.zeros(r.n)
+        for b in range(B):
+            th[r.a] = self.start[:, b] + self.delta[:, b] * f
+            th[r.p] = theta_p[b]
+            v[r.a] = self.delta[:, b] * df
+            v[r.p] = dtheta_p[b]
+            a[r.a] = self.delta[:, b] * ddf
+            q = r.configuration(th)
+            tau = pin.rnea(r.model0, r.data0, q, v, a)[r.p]
+            m_pp = pin.rnea(r.model0, r.data0, q, zero, e_p)[r.p]
+            out[b] = -tau / m_pp
+        return out
+
+
 def _as_index(idx: np.ndarray) -> slice | np.ndarray:
     """A slice for a contiguous increasing index set (cheaper to apply), else the array."""
     idx = np.asarray(idx)
@@ -152,6 +178,7 @@ def integrate_swing(
     backward: bool = False,
     integrator: Integrator = RK4(),
     table: bool = True,
+    batched: bool = True,
 ) -> PassivePath:
     """Integrate Eq. 8 along a (batched) swing from the passive joint at rest.
 
@@ -163,6 +190,8 @@ def integrate_swing(
         integrator: :class:`RK4` or :class:`Adaptive`.
         table: Keep the nodes (for sampling); otherwise only the two ends are kept
             (RK4 keeps its nodes in any case).
+        batched: One batched Pinocchio call per stage (default), or the plain loop of
+            :class:`Eq8Plain` (for benchmarks).
     """
     batch = np.ndim(swing.start) == 2
     B = swing.start.shape[0] if batch else 1
@@ -171,7 +200,7 @@ def integrate_swing(
     th0 = np.broadcast_to(np.asarray(theta_rest, dtype=float), (B,)).copy()
     dth0 = np.zeros(B)
     s0, s1 = (1.0, 0.0) if backward else (0.0, 1.0)
-    rhs = Eq8(robot, swing)
+    rhs = Eq8(robot, swing) if batched else Eq8Plain(robot, swing)
 
     if isinstance(integrator, RK4):
         N = int(integrator.steps)

@@ -258,6 +258,10 @@ def figure_map(fmap: FeasibilityMap, bound: float = 10.0) -> Any:
     plt = _pyplot()
     totals = fmap.totals()
     v0, v1 = fmap.values
+    present = np.zeros_like(totals, dtype=bool)  # the start is no goal: its cell stays blank
+    i0, i1 = (fmap.joint_names.index(a) for a in fmap.axes)
+    for g in fmap.goals:
+        present[int(np.argmin(np.abs(v0 - g[i0]))), int(np.argmin(np.abs(v1 - g[i1])))] = True
     fig, ax = plt.subplots(figsize=(1.0 + 0.42 * len(v0), 1.0 + 0.3 * len(v1)))
     shown = np.where(totals <= bound, totals, np.nan)
     mesh = ax.imshow(shown.T, origin="lower", aspect="auto", cmap="viridis_r",
@@ -266,7 +270,10 @@ def figure_map(fmap: FeasibilityMap, bound: float = 10.0) -> Any:
     for i, a in enumerate(v0):
         for j, b in enumerate(v1):
             t = totals[i, j]
-            txt = "-" if np.isnan(t) else ("+" if t > bound else f"{t:.1f}")
+            if not present[i, j]:
+                txt = "start"
+            else:
+                txt = "-" if np.isnan(t) else ("+" if t > bound else f"{t:.1f}")
             ax.text(a, b, txt, ha="center", va="center", fontsize=6)
     fig.colorbar(mesh, ax=ax, label="positioning interval (s)")
     ax.set(xlabel=f"θ {fmap.axes[0]} (rad)", ylabel=f"θ {fmap.axes[1]} (rad)",

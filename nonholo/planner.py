@@ -120,16 +120,18 @@ _SWING_A_CACHE_SIZE = 4
 
 
 def _swing_a(robot: UnderactuatedRobot, swing: Swing, theta_p0: float, integrator: Integrator,
-             table: bool) -> PassivePath:
+             table: bool, batched: bool = True) -> PassivePath:
     """Swing A of a batch, integrated forward from rest (cached for large batches)."""
     if swing.end.shape[0] < 32:
-        return integrate_swing(robot, swing, theta_p0, integrator=integrator, table=table)
+        return integrate_swing(robot, swing, theta_p0, integrator=integrator, table=table,
+                               batched=batched)
     cache = robot.swing_a_cache
     key = (float(theta_p0), swing.start.tobytes(), swing.end.tobytes(), repr(integrator),
-           table, repr(swing.profile))
+           table, repr(swing.profile), batched)
     hit = cache.get(key)
     if hit is None:
-        hit = integrate_swing(robot, swing, theta_p0, integrator=integrator, table=table)
+        hit = integrate_swing(robot, swing, theta_p0, integrator=integrator, table=table,
+                              batched=batched)
         if len(cache) >= _SWING_A_CACHE_SIZE:
             cache.pop(next(iter(cache)))
         cache[key] = hit
@@ -163,6 +165,8 @@ class Problem:
     profile: Profile = field(default=CYCLOID)
     #: A cheaper integrator for ranking candidates (None: always ``integrator``).
     search_integrator: Integrator | None = None
+    #: Batched Pinocchio calls (default) or the plain loop (benchmarks).
+    batched: bool = True
     evaluations: int = 0  # Eq. 8 evaluations spent so far
 
     @property
@@ -200,9 +204,9 @@ class Problem:
         # velocity, torque and passive-position limits are read off the swings' tables
         need_table = (table or not self.wrap or np.isfinite(lim.velocity[p])
                       or bool(np.isfinite(lim.torque).any()))
-        path_a = _swing_a(r, sw_a, self.start[p], integrator, need_table)
+        path_a = _swing_a(r, sw_a, self.start[p], integrator, need_table, self.batched)
         path_b = integrate_swing(r, sw_b, self.goal[p], backward=True,
-                                 integrator=integrator, table=need_table)
+                                 integrator=integrator, table=need_table, batched=self.batched)
         self.evaluations += path_a.evaluations + path_b.evaluations
         th_a, rate_a = path_a.theta[:, -1], path_a.dtheta[:, -1]
         th_b, rate_b = path_b.theta[:, 0], path_b.dtheta[:, 0]
@@ -323,6 +327,7 @@ def plan(
     refine: bool = True,
     search_steps: int | None = 64,
     finalists: int = 8,
+    batched: bool = True,
     verify: bool = True,
 ) -> Plan:
     """Plan a rest-to-rest positioning from ``start`` to ``goal`` (Sec. 3).
@@ -351,6 +356,8 @@ def plan(
             re-evaluated with ``integrator``, the best is polished with it, and the plan is
             built with it. None ranks with ``integrator`` too.
         finalists: Candidates re-evaluated with ``integrator`` after a coarse search.
+        batched: One batched Pinocchio call per integrator stage for all candidates
+            (default), or the plain loop over candidates (same numbers; for benchmarks).
         verify: Compute the plan's checks (passive torque residual, independent simulation).
 
     Raises:
@@ -371,7 +378,7 @@ def plan(
         coarse_integrator = RK4(int(search_steps))
     coarse = coarse_integrator is not None
     problem = Problem(robot, start, goal, limits, integrator,
-                      search_integrator=coarse_integrator)
+                      search_integrator=coarse_integrator, batched=batched)
     na = robot.a.size
     if na == 1:
         method = f"grid ±{span:.4g} rad at {step:.4g} rad"

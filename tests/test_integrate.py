@@ -83,3 +83,13 @@ def test_stored_table_obeys_eq8(planar_2r):
     np.testing.assert_allclose(fd, p.dtheta[0, 1:-1], atol=5e-4)
     fd2 = (p.dtheta[0, 2:] - p.dtheta[0, :-2]) / (2 * h)
     np.testing.assert_allclose(fd2, p.ddtheta[0, 1:-1], atol=5e-3)
+
+
+def test_plain_loop_equals_batched(planar_2r):
+    """The plain loop (scalar pin.rnea per candidate) gives the batched numbers."""
+    mids = np.array([[-0.541], [0.8], [2.0]])
+    sw = Swing(np.zeros((3, 1)), mids)
+    a = integrate_swing(planar_2r, sw, np.zeros(3), integrator=nonholo.RK4(32))
+    b = integrate_swing(planar_2r, sw, np.zeros(3), integrator=nonholo.RK4(32), batched=False)
+    np.testing.assert_allclose(a.theta, b.theta, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(a.dtheta, b.dtheta, rtol=0, atol=1e-13)

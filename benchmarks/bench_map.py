@@ -6,7 +6,7 @@ Prints, measured side by side in one run:
 - the paper's exhaustive search (θ_a0 ± π at π/180, RK4 256) for the Fig. 5 goal, batched
   (one Pinocchio call per integrator stage for all 360 candidates) and as a plain loop (one
   candidate at a time through scalar pin.rnea), their ratio, and that both give the same plan;
-- the whole Fig. 4 map (324 goals) on a process pool of 2 and in one process.
+- the whole Fig. 4 map (324 goals) on a process pool of 2 (and in one process: --serial).
 """
 
 from __future__ import annotations
@@ -35,6 +35,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--skip-map", action="store_true")
+    ap.add_argument("--serial", action="store_true", help="also time the map in one process")
     args = ap.parse_args()
     arm = nonholo.load("planar_2r", passive="joint2")
     kw = dict(refine=False, verify=False)
@@ -53,7 +54,7 @@ def main() -> None:
         return
     spec = RobotSpec(robot="planar_2r", passive="joint2")
     axes = dict([parse_axis("joint1=0:pi:pi/12"), parse_axis("joint2=-pi:pi:pi/12")])
-    for workers in (2, 1):
+    for workers in (2, 1) if args.serial else (2,):
         t0 = time.perf_counter()
         fmap = feasibility_map(spec, [0, 0], axes, workers=workers, refine=False)
         dt = time.perf_counter() - t0

@@ -149,10 +149,10 @@ def swing_kappa_max(robot: UnderactuatedRobot, limits: Limits, swing: Swing,
             k = np.minimum(k, (1 - TABLE_MARGIN) * vp / np.abs(path.dtheta).max(axis=1))
     if np.all(np.isinf(limits.torque)):
         return k
-    # A large batch is a search: every 4th node ranks it; the plan itself (a small batch)
-    # is bounded on all of its nodes.
+    # A large batch (> 64) is a search: every 4th node ranks it; refinement batches and the
+    # plan itself are bounded on all of their nodes.
     nodes = np.arange(path.s.size)
-    if path.theta.shape[0] > 16 and path.s.size > 64:
+    if path.theta.shape[0] > 64 and path.s.size > 64:
         nodes = np.unique(np.append(nodes[::4], path.s.size - 1))
     s_n, th_p, dth_p, ddth_p = (path.s[nodes], path.theta[:, nodes], path.dtheta[:, nodes],
                                 path.ddtheta[:, nodes])

@@ -97,6 +97,9 @@ def _plan_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-refine", action="store_true",
                    help="keep the best search candidate (the paper's grid) without refining it")
     p.add_argument("--seed", type=int, default=0, help="seed of the Sobol search (n-DOF)")
+    p.add_argument("--min-free", type=float, default=0.0, metavar="S",
+                   help="shortest free rotation, s (default 0); a margin such as 0.05 keeps "
+                        "the feedback from missing the passage through theta_pB under errors")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -275,7 +278,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     result = plan(robot, args.start, args.goal, max_acc=args.max_acc, torque_limits=torque,
                   velocity_limits=velocity, integrator=_integrator(args),
-                  refine=not args.no_refine, seed=args.seed)
+                  refine=not args.no_refine, seed=args.seed,
+                  min_free=args.min_free)
     elapsed = time.perf_counter() - t0
     if args.out:
         if args.out.lower().endswith(".npz"):
@@ -323,7 +327,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
                  lock=_lock(args.lock))
     result = plan(robot, args.start, args.goal, max_acc=args.max_acc, torque_limits=torque,
                   velocity_limits=velocity, integrator=_integrator(args),
-                  refine=not args.no_refine, seed=args.seed, verify=False)
+                  refine=not args.no_refine, seed=args.seed, verify=False,
+                  min_free=args.min_free)
     sim = simulate(result, args.controller, start_phase=args.start_phase,
                    passive_error=args.passive_error, mass_error=args.mass_error,
                    inertia_error=args.inertia_error, torque_noise=args.torque_noise,
@@ -454,7 +459,8 @@ def _cmd_play(args: argparse.Namespace) -> int:
                  lock=_lock(args.lock))
     result = plan(robot, args.start, args.goal, max_acc=args.max_acc, torque_limits=torque,
                   velocity_limits=velocity, integrator=_integrator(args),
-                  refine=not args.no_refine, seed=args.seed, verify=False)
+                  refine=not args.no_refine, seed=args.seed, verify=False,
+                  min_free=args.min_free)
     sim = (simulate(result, args.simulate, passive_error=args.passive_error,
                     mass_error=args.mass_error) if args.simulate else None)
     replay = show(result, sim, rate=args.rate, speed=args.speed, open_browser=args.open)

@@ -74,6 +74,7 @@ def connect(
     kappa_a_max: np.ndarray,
     kappa_b_max: np.ndarray,
     wrap: bool = True,
+    min_free: float = 0.0,
 ) -> Connection:
     """Eq. 9–11 and the free-rotation pause, vectorised over candidates.
 
@@ -81,7 +82,10 @@ def connect(
     A candidate is ``ok`` when the rates have the same (non-zero) sign and both factors are
     finite and positive; otherwise its times are inf. With ``wrap=False`` (a passive joint
     with position limits) the free rotation may not pass through 2π: the passive joint must
-    already be heading from θ_pA towards θ_pB.
+    already be heading from θ_pA towards θ_pB. ``min_free`` (s) is the shortest free
+    rotation allowed: a shorter one waits for the next passage through θ_pB (one more turn),
+    or, for a passive joint with limits, rules the candidate out. A margin there keeps a
+    feedback controller from missing the passage when the arm arrives early (Sec. 4).
     """
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         ratio = rate_pB / rate_pA  # κ_A / κ_B, Eq. 11
@@ -102,6 +106,12 @@ def connect(
             ok &= ahead >= -1e-12
             gap = np.maximum(ahead, 0.0)
         free = gap / np.abs(omega)
+        if min_free > 0:
+            short = free < min_free
+            if wrap:
+                free = np.where(short, free + TWO_PI / np.abs(omega), free)
+            else:
+                ok &= ~short
         turns = np.round((theta_pA + omega * free - theta_pB) / TWO_PI)
         t_a, t_b = 1.0 / kappa_a, 1.0 / kappa_b
         inf = np.full_like(free, np.inf)
@@ -167,6 +177,8 @@ class Problem:
     search_integrator: Integrator | None = None
     #: Batched Pinocchio calls (default) or the plain loop (benchmarks).
     batched: bool = True
+    #: Shortest free rotation allowed, s (see :func:`connect`).
+    min_free: float = 0.0
     evaluations: int = 0  # Eq. 8 evaluations spent so far
 
     @property
@@ -213,7 +225,8 @@ class Problem:
         k_a = np.minimum(swing_kappa_max(r, lim, sw_a, path_a),
                          free_kappa_max(r, lim, mid, th_a, rate_a, th_b, self.wrap))
         k_b = swing_kappa_max(r, lim, sw_b, path_b)
-        conn = connect(th_a, rate_a, th_b, rate_b, k_a, k_b, wrap=self.wrap)
+        conn = connect(th_a, rate_a, th_b, rate_b, k_a, k_b, wrap=self.wrap,
+                       min_free=self.min_free)
         inside = positions_ok(r, lim, mid, path_a, path_b)
         if not inside.all():
             conn = _mask(conn, inside)
@@ -328,6 +341,7 @@ def plan(
     search_steps: int | None = 64,
     finalists: int = 8,
     batched: bool = True,
+    min_free: float = 0.0,
     verify: bool = True,
 ) -> Plan:
     """Plan a rest-to-rest positioning from ``start`` to ``goal`` (Sec. 3).
@@ -358,6 +372,9 @@ def plan(
         finalists: Candidates re-evaluated with ``integrator`` after a coarse search.
         batched: One batched Pinocchio call per integrator stage for all candidates
             (default), or the plain loop over candidates (same numbers; for benchmarks).
+        min_free: Shortest free rotation, s (default 0). The time-optimal plan often has
+            almost none, which a feedback controller under errors may miss (then it waits a
+            full turn); a margin such as 0.05 s costs little and avoids that.
         verify: Compute the plan's checks (passive torque residual, independent simulation).
 
     Raises:
@@ -377,8 +394,11 @@ def plan(
             isinstance(integrator, RK4) and integrator.steps <= search_steps):
         coarse_integrator = RK4(int(search_steps))
     coarse = coarse_integrator is not None
+    if not (np.isfinite(min_free) and min_free >= 0):
+        raise InputError(f"min_free must be a non-negative time in s, got {min_free}")
     problem = Problem(robot, start, goal, limits, integrator,
-                      search_integrator=coarse_integrator, batched=batched)
+                      search_integrator=coarse_integrator, batched=batched,
+                      min_free=float(min_free))
     na = robot.a.size
     if na == 1:
         method = f"grid ±{span:.4g} rad at {step:.4g} rad"

@@ -160,3 +160,17 @@ def test_simulate_cli_refuses_bad_errors(argv, needle, capsys):
                  "1.5", *argv])
     err = capsys.readouterr().err
     assert code == 2 and needle in err and len(err.strip().splitlines()) == 1
+
+
+def test_min_free_margin_avoids_a_full_turn_wait(planar_2r, paper_plan):
+    """The refined plan's free rotation is ~0: a passive joint arriving early passes θ_pB
+    before Swing A ends and the controller waits a full turn. A 0.05 s margin avoids it."""
+    late = simulate(paper_plan, "feedback", passive_error=0.05)
+    assert late.samples.t[-1] > paper_plan.durations.total + 3.0  # waited about a turn
+    p = nonholo.plan(planar_2r, [0, 0], PAPER_GOAL, min_free=0.05)
+    assert p.durations.free >= 0.05 - 1e-9 and p.check.final_error < 1e-4
+    on_time = simulate(p, "feedback", passive_error=0.05)
+    assert on_time.samples.t[-1] < p.durations.total + 1.0
+    assert on_time.final_error < 0.01
+    with pytest.raises(nonholo.InputError, match="min_free"):
+        nonholo.plan(planar_2r, [0, 0], PAPER_GOAL, min_free=-1.0)

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import BPoly
 
-from .errors import NonholoError
+from .errors import InputError
 from .integrate import PassivePath
 from .model import UnderactuatedRobot
 from .planner import TWO_PI, Plan, _spline
@@ -160,9 +160,9 @@ class Controller:
     def __init__(self, plan: Plan, law: str = "feedback", gains: Gains | None = None,
                  start_phase: str = "a") -> None:
         if law not in ("feedback", "feedforward"):
-            raise NonholoError(f"unknown controller '{law}': use feedback or feedforward")
+            raise InputError(f"unknown controller '{law}': use feedback or feedforward")
         if start_phase not in ("a", "b"):
-            raise NonholoError(f"unknown start phase '{start_phase}': use a or b")
+            raise InputError(f"unknown start phase '{start_phase}': use a or b")
         self.plan = plan
         self.robot: UnderactuatedRobot = plan.robot
         self.law = law
@@ -170,7 +170,6 @@ class Controller:
         self.wrap = not (np.isfinite(plan.limits.lower[self.robot.p])
                          or np.isfinite(plan.limits.upper[self.robot.p]))
         d = plan.durations
-        self.t_free = d.swing_a
         self.t_b = d.swing_a + d.free
         self.phase = "a" if start_phase == "a" else "b"
         self.run: _SwingRun | None = None

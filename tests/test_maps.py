@@ -87,3 +87,22 @@ def test_map_cli_refusals(argv, needle, tmp_path, capsys):
                  "--csv", str(tmp_path / "m.csv"), "--workers", "1"])
     err = capsys.readouterr().err
     assert code == 2 and needle in err and len(err.strip().splitlines()) == 1
+
+
+def test_default_search_is_never_worse_than_the_exhaustive_one(fig4):
+    """Over the Fig. 4 goals, the default search (candidates ranked with RK4 64, refined,
+    finalists re-planned with RK4 256) is never more than 1e-3 s above the paper's exhaustive
+    ±π at π/180 search with RK4 256, and finds every goal that it finds."""
+    rows, _ = fig4
+    exhaustive = {(round(float(r["goal_joint1"]), 9), round(float(r["goal_joint2"]), 9)):
+                  (r["found"] == "1", float(r["total"])) for r in rows}
+    axes = dict([parse_axis("joint1=0:pi:pi/12"), parse_axis("joint2=-pi:pi:pi/12")])
+    fast = feasibility_map(SPEC, [0, 0], axes, workers=2, refine=True)
+    better = 0
+    for p in fast.points:
+        found, total = exhaustive[(round(p.goal[0], 9), round(p.goal[1], 9))]
+        if found:
+            assert p.found, p
+            assert p.total <= total + 1e-3, (p.goal, p.total, total)
+            better += p.total < total - 1e-6
+    assert better > 0.9 * len(fast.points)  # refinement pays almost everywhere

@@ -323,6 +323,27 @@ def _refine_nd(problem: Problem, starts: np.ndarray, start_totals: np.ndarray, s
     return centres[i], float(totals[i])
 
 
+def _polish_scipy(problem: Problem, best: np.ndarray, total: float, step: float,
+                  coarse: bool, max_evaluations: int = 40) -> tuple[np.ndarray, float]:
+    """Local refinement of the total time with ``scipy.optimize.minimize`` (Nelder–Mead, a
+    simplex of size ``step`` around ``best``), after the batched pattern search. Candidates
+    failing the sign condition or the limits count as +inf; never returns a worse posture."""
+    from scipy.optimize import minimize
+
+    na = best.size
+    simplex = np.vstack([best, best + step * np.eye(na)])
+
+    def fun(x: np.ndarray) -> float:
+        return float(problem.total(x[None], coarse)[0])
+
+    res = minimize(fun, best, method="Nelder-Mead",
+                   options={"initial_simplex": simplex, "maxfev": max_evaluations,
+                            "xatol": 1e-5, "fatol": 1e-7})
+    if np.isfinite(res.fun) and res.fun < total:
+        return np.asarray(res.x, dtype=float), float(res.fun)
+    return best, total
+
+
 def plan(
     robot: UnderactuatedRobot,
     start: Any,
@@ -425,8 +446,9 @@ def plan(
             best, _ = _refine_1d(problem, best, best_total, step, coarse=coarse)
         else:
             k = order[: min(starts, feasible)]
-            best, _ = _refine_nd(problem, cands[k], totals[k], 0.125 * span, seed=seed,
-                                 coarse=coarse)
+            best, t_nd = _refine_nd(problem, cands[k], totals[k], 0.125 * span, seed=seed,
+                                    coarse=coarse)
+            best, _ = _polish_scipy(problem, best, t_nd, 1e-2, coarse)
         if coarse:
             # Re-rank at full accuracy: the refined posture and the best candidates.
             top = cands[order[: min(finalists, feasible)]]

@@ -38,6 +38,18 @@ def main() -> None:
         runs += 1
         print(f"  s_off {s_off:.1f}: final error {s.final_error:.4f} rad, "
               f"speed {s.final_rate:.4f} rad/s")
+    arm3 = nonholo.load("planar_3r")
+    plan3 = nonholo.plan(arm3, [0, 0, 0], [0.6, -0.4, 1.2], verify=False)
+    print("\nplanar_3r to (0.6, -0.4, 1.2), 5 % mass error and 0.05 rad start error:")
+    s = simulate(plan3, "feedforward", mass_error=0.05, passive_error=0.05)
+    runs += 1
+    print(f"  feedforward: final error {s.final_error:.4f} rad, speed {s.final_rate:.4f} rad/s")
+    for s_off in (0.5, 0.6, 0.7, 0.8):
+        s = simulate(plan3, "feedback", gains=Gains(s_off=s_off), mass_error=0.05,
+                     passive_error=0.05)
+        runs += 1
+        print(f"  feedback, s_off {s_off:.1f}: final error {s.final_error:.4f} rad, "
+              f"speed {s.final_rate:.4f} rad/s")
     print(f"\n{runs} simulations, {(time.perf_counter() - t0) / runs:.2f} s each on average")
 
 

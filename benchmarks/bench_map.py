@@ -12,23 +12,14 @@ Prints, measured side by side in one run:
 from __future__ import annotations
 
 import argparse
-import statistics
 import time
 
 import numpy as np
+from common import median_time
 
 import nonholo
 from nonholo.cli import PAPER_GOAL, PAPER_START
 from nonholo.maps import RobotSpec, feasibility_map, parse_axis
-
-
-def _median(fn, repeat):
-    times, out = [], None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
 
 
 def main() -> None:
@@ -39,8 +30,8 @@ def main() -> None:
     args = ap.parse_args()
     arm = nonholo.load("planar_2r", passive="joint2")
     kw = dict(refine=False, verify=False)
-    t_b, p_b = _median(lambda: nonholo.plan(arm, PAPER_START, PAPER_GOAL, **kw), args.repeat)
-    t_p, p_p = _median(lambda: nonholo.plan(arm, PAPER_START, PAPER_GOAL, batched=False, **kw),
+    t_b, p_b = median_time(lambda: nonholo.plan(arm, PAPER_START, PAPER_GOAL, **kw), args.repeat)
+    t_p, p_p = median_time(lambda: nonholo.plan(arm, PAPER_START, PAPER_GOAL, batched=False, **kw),
                        1)
     same = (np.array_equal(p_b.intermediate, p_p.intermediate)
             and abs(p_b.durations.total - p_p.durations.total) < 1e-9)

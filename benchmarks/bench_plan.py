@@ -10,20 +10,11 @@ residual), and the Eq. 8 evaluations each took.
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
+
+from common import median_time
 
 import nonholo
 from nonholo.cli import PAPER_GOAL, PAPER_START
-
-
-def _median(fn, repeat: int) -> tuple[float, object]:
-    times, out = [], None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
 
 
 def main() -> None:
@@ -32,18 +23,18 @@ def main() -> None:
     args = ap.parse_args()
     arm = nonholo.load("planar_2r", passive="joint2")
     rows = []
-    t_grid, p_grid = _median(lambda: nonholo.plan(arm, PAPER_START, PAPER_GOAL, refine=False,
+    t_grid, p_grid = median_time(lambda: nonholo.plan(arm, PAPER_START, PAPER_GOAL, refine=False,
                                                   verify=False), args.repeat)
     rows.append(("paper's grid search (360 candidates, RK4 256)", t_grid, p_grid))
-    t_ref, p_ref = _median(lambda: nonholo.plan(arm, PAPER_START, PAPER_GOAL, verify=False),
+    t_ref, p_ref = median_time(lambda: nonholo.plan(arm, PAPER_START, PAPER_GOAL, verify=False),
                            args.repeat)
     rows.append(("grid + refinement (default)", t_ref, p_ref))
-    t_ad, p_ad = _median(lambda: nonholo.plan(arm, PAPER_START, PAPER_GOAL, verify=False,
+    t_ad, p_ad = median_time(lambda: nonholo.plan(arm, PAPER_START, PAPER_GOAL, verify=False,
                                               integrator=nonholo.Adaptive(rtol=1e-9,
                                                                           atol=1e-11)),
                          args.repeat)
     rows.append(("grid + refinement, adaptive DOP853 rtol 1e-9", t_ad, p_ad))
-    t_ver, _ = _median(lambda: p_ref.verify(), args.repeat)
+    t_ver, _ = median_time(lambda: p_ref.verify(), args.repeat)
 
     print(f"paper's example, planar_2r, median of {args.repeat} (s):")
     print(f"  {'':<48}{'median s':>10}{'total s':>10}{'Eq.8 evals':>12}")

@@ -268,9 +268,9 @@ def _table(result: Plan, elapsed: float) -> str:
     return "\n".join(lines)
 
 
-def _cmd_plan(args: argparse.Namespace) -> int:
-    if args.out:
-        check_output_path(args.out)
+def _load_and_plan(args: argparse.Namespace, *, verify: bool) -> tuple[Plan, float]:
+    """The robot and plan of the plan arguments shared by plan, simulate and play, and the
+    planning time (s)."""
     torque = _limit_arg(args.torque_limits, "--torque-limits")
     velocity = _limit_arg(args.velocity_limits, "--velocity-limits")
     robot = load(args.robot, urdf=args.urdf, passive=args.passive, gravity=args.gravity == "on",
@@ -278,9 +278,16 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     result = plan(robot, args.start, args.goal, max_acc=args.max_acc, torque_limits=torque,
                   velocity_limits=velocity, integrator=_integrator(args),
-                  refine=not args.no_refine, seed=args.seed,
-                  min_free=args.min_free)
-    elapsed = time.perf_counter() - t0
+                  refine=not args.no_refine, seed=args.seed, min_free=args.min_free,
+                  verify=verify)
+    return result, time.perf_counter() - t0
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    if args.out:
+        check_output_path(args.out)
+    result, elapsed = _load_and_plan(args, verify=True)
+    robot = result.robot
     if args.out:
         if args.out.lower().endswith(".npz"):
             # the samples and the plan's own arrays (s-tables, κ, durations): `nonholo plot`
@@ -321,14 +328,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             raise InputError(f"{flag} must be greater than -1 (a factor 1 + F > 0), got {value}")
     if not args.period > 0:
         raise InputError(f"--period must be positive, got {args.period}")
-    torque = _limit_arg(args.torque_limits, "--torque-limits")
-    velocity = _limit_arg(args.velocity_limits, "--velocity-limits")
-    robot = load(args.robot, urdf=args.urdf, passive=args.passive, gravity=args.gravity == "on",
-                 lock=_lock(args.lock))
-    result = plan(robot, args.start, args.goal, max_acc=args.max_acc, torque_limits=torque,
-                  velocity_limits=velocity, integrator=_integrator(args),
-                  refine=not args.no_refine, seed=args.seed, verify=False,
-                  min_free=args.min_free)
+    result, _ = _load_and_plan(args, verify=False)
+    robot = result.robot
     sim = simulate(result, args.controller, start_phase=args.start_phase,
                    passive_error=args.passive_error, mass_error=args.mass_error,
                    inertia_error=args.inertia_error, torque_noise=args.torque_noise,
@@ -453,14 +454,7 @@ def _cmd_play(args: argparse.Namespace) -> int:
         _check_html_path(args.html)
     if not (args.speed > 0 and args.rate > 0):
         raise InputError(f"--speed and --rate must be positive, got {args.speed}, {args.rate}")
-    torque = _limit_arg(args.torque_limits, "--torque-limits")
-    velocity = _limit_arg(args.velocity_limits, "--velocity-limits")
-    robot = load(args.robot, urdf=args.urdf, passive=args.passive, gravity=args.gravity == "on",
-                 lock=_lock(args.lock))
-    result = plan(robot, args.start, args.goal, max_acc=args.max_acc, torque_limits=torque,
-                  velocity_limits=velocity, integrator=_integrator(args),
-                  refine=not args.no_refine, seed=args.seed, verify=False,
-                  min_free=args.min_free)
+    result, _ = _load_and_plan(args, verify=False)
     sim = (simulate(result, args.simulate, passive_error=args.passive_error,
                     mass_error=args.mass_error) if args.simulate else None)
     replay = show(result, sim, rate=args.rate, speed=args.speed, open_browser=args.open)

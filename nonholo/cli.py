@@ -466,8 +466,11 @@ def _cmd_play(args: argparse.Namespace) -> int:
     print(f"meshcat is serving the replay at {replay.url} ({len(replay.times)} keyframes); "
           "press Ctrl-C to stop")
     sys.stdout.flush()
-    while True:  # serve until Ctrl-C (main() turns it into exit code 130)
-        time.sleep(1.0)
+    try:
+        while True:  # serve until Ctrl-C (main() turns it into exit code 130)
+            time.sleep(1.0)
+    finally:
+        replay.close()
 
 
 def demo_plans() -> tuple[Plan, Plan]:

@@ -85,6 +85,25 @@ class Replay:
         """A self-contained HTML page of the scene, animation included (works offline)."""
         return str(self.viewer.static_html())
 
+    def close(self) -> None:
+        """Stop the meshcat server this replay started (if any) and drop its socket, so that
+        the process can exit at once (a pending zmq socket can block interpreter exit)."""
+        window = getattr(self.viewer, "window", None)
+        socket = getattr(window, "zmq_socket", None)
+        if socket is not None:
+            try:
+                socket.setsockopt(zmq_linger_option(), 0)
+                socket.close()
+            except Exception:  # pragma: no cover - best effort at shutdown
+                pass
+        proc = getattr(window, "server_proc", None)
+        if proc is not None and proc.poll() is None:
+            proc.terminate()
+            try:
+                proc.wait(timeout=5)
+            except Exception:  # pragma: no cover
+                proc.kill()
+
     def write_html(self, path: str | Path) -> Path:
         """Write :meth:`html` to ``path`` (whole or not at all)."""
         path = Path(path)
@@ -94,6 +113,12 @@ class Replay:
             raise InputError(f"HTML file {path}: folder {path.parent} does not exist")
         atomic_write_bytes(path, self.html().encode())
         return path
+
+
+def zmq_linger_option() -> int:
+    import zmq
+
+    return int(zmq.LINGER)
 
 
 def keyframe_times(duration: float, rate: float, speed: float) -> np.ndarray:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -116,29 +117,38 @@ def test_play_and_demo_write_html(tmp_path, capsys, monkeypatch):
 
 
 def test_play_serves_until_ctrl_c(tmp_path):
-    """Headless: `nonholo play` prints the URL, serves the scene, and stops on Ctrl-C."""
+    """Headless: `nonholo play` prints the URL, serves the scene, and stops on Ctrl-C, taking
+    its meshcat server with it."""
     import signal
     import sys
     import time
     import urllib.request
 
     exe = shutil.which("nonholo", path=str(Path(sys.executable).parent)) or "nonholo"
-    proc = subprocess.Popen(
-        [exe, "play", "--robot", "planar_2r", "--start", "0", "0", "--goal", "0.524", "1.571"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
-    try:
-        deadline = time.time() + 90
-        url = None
-        while time.time() < deadline and url is None:
-            line = proc.stdout.readline()
-            if "serving the replay at" in line:
-                url = line.split(" at ", 1)[1].split()[0]
-        assert url and url.startswith("http://127.0.0.1:")
-        with urllib.request.urlopen(url, timeout=10) as page:
-            assert page.status == 200 and b"<html" in page.read().lower()
-        proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=30) == 130
-        assert "Traceback" not in proc.stderr.read()
-    finally:
-        if proc.poll() is None:
-            proc.kill()
+    out, err = tmp_path / "out.txt", tmp_path / "err.txt"
+    with open(out, "w") as fo, open(err, "w") as fe:  # files, not pipes: nothing can block
+        proc = subprocess.Popen(
+            [exe, "play", "--robot", "planar_2r", "--start", "0", "0", "--goal", "0.524",
+             "1.571"], stdout=fo, stderr=fe, cwd=tmp_path, start_new_session=True)
+        try:
+            deadline = time.time() + 120
+            url = None
+            while time.time() < deadline and url is None and proc.poll() is None:
+                for line in out.read_text().splitlines():
+                    if "serving the replay at" in line:
+                        url = line.split(" at ", 1)[1].split()[0]
+                time.sleep(0.2)
+            assert url and url.startswith("http://127.0.0.1:"), out.read_text() + err.read_text()
+            with urllib.request.urlopen(url, timeout=10) as page:
+                assert page.status == 200 and b"<html" in page.read().lower()
+            proc.send_signal(signal.SIGINT)
+            assert proc.wait(timeout=60) == 130
+            assert "Traceback" not in err.read_text()
+        finally:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+    # the meshcat server went with it: nothing of this session is left
+    if shutil.which("pgrep"):
+        time.sleep(0.5)
+        left = subprocess.run(["pgrep", "-s", str(proc.pid)], capture_output=True, text=True)
+        assert left.stdout.strip() == ""

@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import re
+import signal
 import sys
 import time
 from collections.abc import Sequence
@@ -466,6 +467,10 @@ def _cmd_play(args: argparse.Namespace) -> int:
     print(f"meshcat is serving the replay at {replay.url} ({len(replay.times)} keyframes); "
           "press Ctrl-C to stop")
     sys.stdout.flush()
+    # A shell starts background jobs with SIGINT ignored, and Python then never raises
+    # KeyboardInterrupt: take Ctrl-C (and a plain kill) back, so that serving always stops.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
     try:
         while True:  # serve until Ctrl-C (main() turns it into exit code 130)
             time.sleep(1.0)

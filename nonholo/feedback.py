@@ -36,7 +36,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import BPoly
+from scipy.interpolate import PPoly
 
 from .errors import InputError
 from .integrate import PassivePath
@@ -100,7 +100,7 @@ class DesiredPath:
 
     def __init__(self, swing: Swing, table: PassivePath, offset: float = 0.0) -> None:
         self.swing = swing
-        self.spline: BPoly = _spline(table)
+        self.spline: PPoly = _spline(table)
         self.offset = float(offset)
         self.length = float(swing.length)
         # x(s) is monotonic; a dense table inverts it, Newton steps polish.

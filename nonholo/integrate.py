@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 from scipy.integrate import solve_ivp
+from scipy.interpolate import PPoly
 
 from .errors import InputError
 from .model import UnderactuatedRobot
@@ -74,6 +75,52 @@ class PassivePath:
     evaluations: int
 
 
+def _quintic_coefficients(x: np.ndarray, y: np.ndarray, dy: np.ndarray, ddy: np.ndarray
+                          ) -> np.ndarray:
+    """Power-basis coefficients (6, ..., m-1), highest first, of the C² piecewise quintic
+    through values and first and second derivatives at ascending nodes ``x`` (last axis)."""
+    h = np.diff(x)
+    y0, y1, d0, d1, a0, a1 = (y[..., :-1], y[..., 1:], dy[..., :-1], dy[..., 1:],
+                              ddy[..., :-1], ddy[..., 1:])
+    c2 = 0.5 * a0
+    D = y1 - (y0 + d0 * h + c2 * h**2)
+    Dd = d1 - (d0 + 2.0 * c2 * h)
+    Ddd = a1 - a0
+    c3 = (10.0 * D - 4.0 * h * Dd + 0.5 * h**2 * Ddd) / h**3
+    c4 = (-15.0 * D + 7.0 * h * Dd - h**2 * Ddd) / h**4
+    c5 = (6.0 * D - 3.0 * h * Dd + 0.5 * h**2 * Ddd) / h**5
+    return np.stack([c5, c4, c3, c2, d0, y0])
+
+
+def quintic_hermite(x: np.ndarray, y: np.ndarray, dy: np.ndarray, ddy: np.ndarray) -> PPoly:
+    """The C² piecewise quintic through values, first and second derivatives at ascending
+    nodes ``x`` (the interpolant of ``BPoly.from_derivatives``, built vectorised)."""
+    return PPoly(_quintic_coefficients(x, y, dy, ddy), x)
+
+
+def densify(path: PassivePath) -> PassivePath:
+    """The s-table with the midpoints of its nodes added (2m - 1 nodes), the passive angle and
+    its s-derivatives there from the quintic Hermite interpolant: limits read off a table are
+    then checked twice as densely."""
+    c = _quintic_coefficients(path.s, path.theta, path.dtheta, path.ddtheta)  # (6, B, m-1)
+    t = 0.5 * np.diff(path.s)
+    powers = t[None, :] ** np.arange(5, -1, -1)[:, None]  # (6, m-1): t^5 .. t^0
+    mid = np.einsum("kbi,ki->bi", c, powers)
+    dpow = np.arange(5, 0, -1)[:, None] * t[None, :] ** np.arange(4, -1, -1)[:, None]
+    dmid = np.einsum("kbi,ki->bi", c[:5], dpow)
+    ddpow = (np.array([20.0, 12.0, 6.0, 2.0])[:, None] * t[None, :] ** np.arange(3, -1, -1)[:, None])
+    ddmid = np.einsum("kbi,ki->bi", c[:4], ddpow)
+
+    def weave(at_nodes: np.ndarray, at_mid: np.ndarray) -> np.ndarray:
+        out = np.empty(at_nodes.shape[:-1] + (2 * at_nodes.shape[-1] - 1,))
+        out[..., ::2], out[..., 1::2] = at_nodes, at_mid
+        return out
+
+    return PassivePath(s=weave(path.s, path.s[:-1] + t), theta=weave(path.theta, mid),
+                       dtheta=weave(path.dtheta, dmid), ddtheta=weave(path.ddtheta, ddmid),
+                       evaluations=0)
+
+
 class Eq8:
     """Eq. 8 for a batch of B swings, with the buffers of its batched Pinocchio call kept.
 
@@ -84,7 +131,7 @@ class Eq8:
     d²θ_p/ds² = −m_p⁻¹ (m_a d²x_a/ds² + b), since m_pa d²θ_a/ds² = m_a x'' + m_pa g'' x'².
     """
 
-    def __init__(self, robot: UnderactuatedRobot, swing: Swing) -> None:
+    def __init__(self, robot: UnderactuatedRobot, swing: Swing, threads: int = 1) -> None:
         self.robot = robot
         start = np.atleast_2d(swing.start)
         self.B = B = start.shape[0]
@@ -98,7 +145,8 @@ class Eq8:
         self.a = np.zeros((n, 2 * B), order="F")
         self.a[robot.p, B:] = 1.0
         self.tau = np.empty((n, 2 * B), order="F")
-        self.pool = robot._pool(False)
+        self.threads = int(threads)
+        self.pool = robot._pool(False, self.threads)
         self.calls = 0
         # Basic (slice) indexing where the index sets are contiguous: this is the hot path.
         self._a = _as_index(robot.a)
@@ -125,7 +173,7 @@ class Eq8:
         self.v[self._a, :B] = self.delta * df
         self.v[r.p, :B] = dtheta_p
         self.a[self._a, :B] = self.delta * ddf
-        pin.rneaInParallel(1, self.pool, q, self.v, self.a, self.tau)
+        pin.rneaInParallel(self.threads, self.pool, q, self.v, self.a, self.tau)
         tp = self.tau[r.p]
         return -tp[:B] / tp[B:]
 
@@ -164,6 +212,114 @@ def _as_index(idx: np.ndarray) -> slice | np.ndarray:
     return idx
 
 
+#: Bytes of precomputed stage buffers per chunk of RK4 steps (see :func:`_rk4_batched`).
+_CHUNK_BYTES = 4 << 20
+
+
+def _rk4_batched(robot: UnderactuatedRobot, swing: Swing, th0: np.ndarray, s0: float, s1: float,
+                 N: int, threads: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                    np.ndarray, int]:
+    """RK4 on Eq. 8 for a batch, one ``rneaInParallel`` call of B items per stage.
+
+    The same numbers as RK4 over :class:`Eq8` (to rounding), with less work per stage:
+
+    - the active joints' θ_a(s), dθ_a/ds, d²θ_a/ds² do not depend on the passive state, so for
+      a chunk of steps every stage's configuration, velocity and acceleration buffers are
+      filled at once (vectorised over the stages); a stage only writes the passive joint's row;
+    - m_pp, the passive joint's diagonal of M(θ), is the inertia of the links beyond it about
+      its axis: it depends on the joints distal to the passive one only, all active, so it is
+      known at every stage beforehand (one batched call per chunk).
+
+    Returns the nodes, θ_p, dθ_p/ds, d²θ_p/ds² tables ((B, N+1) each) and the number of
+    batched calls (stages).
+    """
+    start, delta = swing.start, swing.delta  # (B, n-1)
+    B = start.shape[0]
+    r = robot
+    n, nq, p = r.n, r.model.nq, r.p
+    iq = int(r.model.idx_qs[p + 1])
+    circ = bool(r.continuous[p])
+    h = (s1 - s0) / N
+    hh, h6 = 0.5 * h, h / 6.0
+    pool = r._pool(False, threads)
+    rnea = pin.rneaInParallel
+    tau = np.empty((n, B), order="F")
+    t_p = tau[p]
+    prof = swing.profile
+    YT = np.empty((N + 1, 2, B))  # θ_p and dθ_p/ds at the nodes
+    DDTH = np.empty((N + 1, B))
+    Y = np.zeros((2, B))
+    Y[0] = th0
+    YT[0] = Y
+    Ys, tmp, F1, F2, F3, F4 = (np.empty((2, B)) for _ in range(6))
+    per_stage = B * (nq + 2 * n) * 8
+    chunk = max(1, min(N, _CHUNK_BYTES // (2 * per_stage)))
+    calls = 0
+    for k0 in range(0, N, chunk):
+        k1 = min(N, k0 + chunk)
+        K = 2 * (k1 - k0) + 1
+        s = s0 + hh * (2 * k0 + np.arange(K))
+        f, df, ddf = prof.f(s), prof.df(s), prof.ddf(s)
+        th = np.zeros((K * B, n))
+        th[:, r.a] = (start[None] + f[:, None, None] * delta[None]).reshape(K * B, -1)
+        Q = np.ascontiguousarray(r.configuration(th).T).reshape(K, B, nq)
+        V = np.zeros((K, B, n))
+        V[:, :, r.a] = df[:, None, None] * delta[None]
+        A = np.zeros((K, B, n))
+        # m_pp at every stage (θ_p = 0 in Q: m_pp does not depend on it): M e_p, v = 0.
+        E = np.zeros((n, K * B), order="F")
+        E[p] = 1.0
+        M_p = np.empty((n, K * B), order="F")
+        rnea(threads, pool, np.asfortranarray(Q.reshape(K * B, nq).T), np.zeros_like(E), E, M_p)
+        m_pp = -M_p[p].reshape(K, B)  # negated: Eq. 8 is −τ_p / m_pp
+        A[:, :, r.a] = ddf[:, None, None] * delta[None]
+        # Per stage: Fortran-ordered (nq, B) views and the passive rows a stage writes.
+        Qt, Vt, At = [Q[j].T for j in range(K)], [V[j].T for j in range(K)], [A[j].T for j in range(K)]
+        rows = [Q[j, :, iq] for j in range(K)]
+        rows_s = [Q[j, :, iq + 1] for j in range(K)] if circ else rows
+        vrow = [V[j, :, p] for j in range(K)]
+
+        def rhs(j: int, Y: np.ndarray, F: np.ndarray) -> None:
+            """F = dY/ds at stage j for the state Y = (θ_p, dθ_p/ds), (2, B)."""
+            if circ:
+                np.cos(Y[0], out=rows[j])
+                np.sin(Y[0], out=rows_s[j])
+            else:
+                rows[j][...] = Y[0]
+            vrow[j][...] = Y[1]
+            rnea(threads, pool, Qt[j], Vt[j], At[j], tau)
+            F[0] = Y[1]
+            np.divide(t_p, m_pp[j], out=F[1])
+
+        for k in range(k0, k1):
+            j = 2 * (k - k0)
+            rhs(j, Y, F1)
+            np.multiply(F1, hh, out=tmp)
+            np.add(Y, tmp, out=Ys)
+            rhs(j + 1, Ys, F2)
+            np.multiply(F2, hh, out=tmp)
+            np.add(Y, tmp, out=Ys)
+            rhs(j + 1, Ys, F3)
+            np.multiply(F3, h, out=tmp)
+            np.add(Y, tmp, out=Ys)
+            rhs(j + 2, Ys, F4)
+            np.add(F2, F3, out=tmp)
+            tmp *= 2.0
+            tmp += F1
+            tmp += F4
+            tmp *= h6
+            DDTH[k] = F1[1]
+            Y += tmp
+            YT[k + 1] = Y
+        calls += 4 * (k1 - k0)
+        if k1 == N:
+            rhs(K - 1, Y, F1)
+            DDTH[N] = F1[1]
+            calls += 1
+    nodes = s0 + h * np.arange(N + 1)
+    return nodes, YT[:, 0].T, YT[:, 1].T, DDTH.T, calls
+
+
 def eq8(robot: UnderactuatedRobot, swing: Swing, s: float, theta_p: np.ndarray,
         dtheta_p: np.ndarray) -> np.ndarray:
     """d²θ_p/ds² by Eq. 8 for a batch of swings at one s: (B,) in, (B,) out."""
@@ -179,6 +335,7 @@ def integrate_swing(
     integrator: Integrator = RK4(),
     table: bool = True,
     batched: bool = True,
+    threads: int = 1,
 ) -> PassivePath:
     """Integrate Eq. 8 along a (batched) swing from the passive joint at rest.
 
@@ -192,6 +349,7 @@ def integrate_swing(
             (RK4 keeps its nodes in any case).
         batched: One batched Pinocchio call per stage (default), or the plain loop of
             :class:`Eq8Plain` (for benchmarks).
+        threads: Threads of each batched Pinocchio call (``rneaInParallel``).
     """
     batch = np.ndim(swing.start) == 2
     B = swing.start.shape[0] if batch else 1
@@ -200,9 +358,14 @@ def integrate_swing(
     th0 = np.broadcast_to(np.asarray(theta_rest, dtype=float), (B,)).copy()
     dth0 = np.zeros(B)
     s0, s1 = (1.0, 0.0) if backward else (0.0, 1.0)
-    rhs = Eq8(robot, swing) if batched else Eq8Plain(robot, swing)
+    rhs = (Eq8(robot, swing, threads) if batched else Eq8Plain(robot, swing)) \
+        if not (batched and isinstance(integrator, RK4)) else None
 
-    if isinstance(integrator, RK4):
+    if isinstance(integrator, RK4) and batched:
+        nodes, th, dth, ddth, calls = _rk4_batched(robot, swing, th0, s0, s1,
+                                                   int(integrator.steps), threads)
+        evaluations = calls * B
+    elif isinstance(integrator, RK4):
         N = int(integrator.steps)
         h = (s1 - s0) / N
         nodes = s0 + h * np.arange(N + 1)

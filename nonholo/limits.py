@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import InputError
-from .integrate import PassivePath
+from .integrate import PassivePath, densify
 from .model import UnderactuatedRobot
 from .swing import Swing
 
@@ -149,13 +149,16 @@ def swing_kappa_max(robot: UnderactuatedRobot, limits: Limits, swing: Swing,
             k = np.minimum(k, (1 - TABLE_MARGIN) * vp / np.abs(path.dtheta).max(axis=1))
     if np.all(np.isinf(limits.torque)):
         return k
-    # A large batch (> 64) is a search: every 4th node ranks it; refinement batches and the
-    # plan itself are bounded on all of their nodes.
-    nodes = np.arange(path.s.size)
+    # A large batch (> 64) is a search: every 4th node ranks it. Smaller batches (finalists,
+    # the plan) are bounded on their nodes and the midpoints between them.
     if path.theta.shape[0] > 64 and path.s.size > 64:
-        nodes = np.unique(np.append(nodes[::4], path.s.size - 1))
-    s_n, th_p, dth_p, ddth_p = (path.s[nodes], path.theta[:, nodes], path.dtheta[:, nodes],
-                                path.ddtheta[:, nodes])
+        nodes = np.unique(np.append(np.arange(path.s.size)[::4], path.s.size - 1))
+        path = PassivePath(s=path.s[nodes], theta=path.theta[:, nodes],
+                           dtheta=path.dtheta[:, nodes], ddtheta=path.ddtheta[:, nodes],
+                           evaluations=0)
+    elif path.theta.shape[0] <= 64:
+        path = densify(path)
+    s_n, th_p, dth_p, ddth_p = path.s, path.theta, path.dtheta, path.ddtheta
     B, m = th_p.shape
     prof = swing.profile
     f, df, ddf = prof.f(s_n), prof.df(s_n), prof.ddf(s_n)

@@ -106,12 +106,16 @@ class UnderactuatedRobot:
         self.model = pin.Model(model)
         if not gravity:
             self.model.gravity = pin.Motion.Zero()
-        self.gravity = gravity and bool(np.any(self.model.gravity.linear != 0.0))
         # Eq. 3 and Eq. 8 use the model without gravity: b is quadratic in θ̇.
         self.model0 = pin.Model(self.model)
         self.model0.gravity = pin.Motion.Zero()
         self.data = self.model.createData()
         self.data0 = self.model0.createData()
+        #: Gravity acts on some joint: the model has gravity and the arm is not one whose every
+        #: revolute axis is vertical and every prismatic axis horizontal (a horizontal planar
+        #: arm, as in the paper), where g(θ) is zero in every configuration.
+        self.gravity = (gravity and bool(np.any(self.model.gravity.linear != 0.0))
+                        and not self._gravity_free_structure())
 
         joints = [self.model.joints[i] for i in range(1, self.model.njoints)]
         self.joint_names: list[str] = [self.model.names[i] for i in range(1, self.model.njoints)]
@@ -174,6 +178,24 @@ class UnderactuatedRobot:
         #: Swing A tables already integrated (the planner's cache for maps; see planner.py).
         self.swing_a_cache: dict[tuple[object, ...], object] = {}
         self._check_method_applies()
+
+    def _gravity_free_structure(self) -> bool:
+        """True when g(θ) ≡ 0 by the arm's structure: every revolute axis parallel to gravity
+        and every prismatic axis perpendicular to it (at the neutral configuration, hence at
+        all: rotations about vertical axes keep vertical axes vertical and horizontal ones
+        horizontal, and translations keep every axis)."""
+        g = np.asarray(self.model.gravity.linear, dtype=float)
+        g = g / np.linalg.norm(g)
+        q0 = pin.neutral(self.model0)
+        J = pin.computeJointJacobians(self.model0, self.data0, q0)  # (6, nv), world frame
+        for i in range(self.model0.nv):
+            lin, ang = J[:3, i], J[3:, i]
+            if np.linalg.norm(ang) > 1e-12:  # revolute: the axis is the angular part
+                if np.linalg.norm(np.cross(ang / np.linalg.norm(ang), g)) > 1e-12:
+                    return False
+            elif abs(float(np.dot(lin, g))) > 1e-12 * max(1.0, np.linalg.norm(lin)):
+                return False
+        return True
 
     # ---------------------------------------------------------------- conversions
 
@@ -256,11 +278,15 @@ class UnderactuatedRobot:
             M_aa=M[np.ix_(a, a)], m_pa=M[p, a], m_pp=float(M[p, p]), b_a=b[a], b_p=float(b[p])
         )
 
-    def _pool(self, gravity: bool) -> pin.ModelPool:
+    def _pool(self, gravity: bool, threads: int = 1) -> pin.ModelPool:
+        """A ``pinocchio.ModelPool`` of the model (with or without gravity), of at least
+        ``threads`` model/data copies (``rneaInParallel`` needs one per thread)."""
         key = int(gravity)
-        if key not in self._pools:
-            self._pools[key] = pin.ModelPool(self.model if gravity else self.model0, 1)
-        return self._pools[key]
+        pool = self._pools.get(key)
+        if pool is None or pool.size() < threads:
+            pool = pin.ModelPool(self.model if gravity else self.model0, max(1, threads))
+            self._pools[key] = pool
+        return pool
 
     def rnea(
         self, theta: np.ndarray, dtheta: np.ndarray, ddtheta: np.ndarray, *, gravity: bool = True

@@ -18,15 +18,15 @@ in one batch.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
-from scipy.interpolate import BPoly
+from scipy.interpolate import PPoly
 from scipy.stats import qmc
 
 from .errors import InputError, NoPlanError
-from .integrate import RK4, Integrator, PassivePath, integrate_swing
+from .integrate import RK4, Integrator, PassivePath, integrate_swing, quintic_hermite
 from .limits import (
     Limits,
     check_within,
@@ -40,6 +40,11 @@ from .profiles import CYCLOID, Profile
 from .swing import Swing
 
 TWO_PI = 2.0 * np.pi
+#: RK4 steps of a plan by default: the simulation of the paper's example then lands within
+#: 1e-7 rad, planar_3r's within 6e-7 rad (benchmarks/bench_accuracy.py); the paper used 256.
+DEFAULT_STEPS = 128
+#: Extra shortest free rotation (s) while candidates are ranked with the search integrator.
+COARSE_MARGIN = 1e-3
 #: The paper's acceleration limit of the active joint (Sec. 5), rad/s².
 PAPER_MAX_ACC = 4.0 * np.pi
 
@@ -130,18 +135,18 @@ _SWING_A_CACHE_SIZE = 4
 
 
 def _swing_a(robot: UnderactuatedRobot, swing: Swing, theta_p0: float, integrator: Integrator,
-             table: bool, batched: bool = True) -> PassivePath:
+             table: bool, batched: bool = True, threads: int = 1) -> PassivePath:
     """Swing A of a batch, integrated forward from rest (cached for large batches)."""
     if swing.end.shape[0] < 32:
         return integrate_swing(robot, swing, theta_p0, integrator=integrator, table=table,
-                               batched=batched)
+                               batched=batched, threads=threads)
     cache = robot.swing_a_cache
     key = (float(theta_p0), swing.start.tobytes(), swing.end.tobytes(), repr(integrator),
            table, repr(swing.profile), batched)
     hit = cache.get(key)
     if hit is None:
         hit = integrate_swing(robot, swing, theta_p0, integrator=integrator, table=table,
-                              batched=batched)
+                              batched=batched, threads=threads)
         if len(cache) >= _SWING_A_CACHE_SIZE:
             cache.pop(next(iter(cache)))
         cache[key] = hit
@@ -163,6 +168,27 @@ def _mask(conn: Connection, keep: np.ndarray) -> Connection:
     )
 
 
+@dataclass(frozen=True)
+class Ends:
+    """The passive joint where Swing A ends and Swing B starts, for a batch of B postures.
+
+    ``mid`` (B, n-1) rad; ``theta_p*`` rad and ``rate_p*`` (dθ_p/ds at κ = 1) rad, (B,);
+    ``kappa_*_max`` the largest factors every limit allows (1/s, inf for no motion);
+    ``inside`` the position limits along both swings; the swings' s-tables.
+    """
+
+    mid: np.ndarray
+    theta_pA: np.ndarray
+    rate_pA: np.ndarray
+    theta_pB: np.ndarray
+    rate_pB: np.ndarray
+    kappa_a_max: np.ndarray
+    kappa_b_max: np.ndarray
+    inside: np.ndarray
+    path_a: PassivePath
+    path_b: PassivePath
+
+
 @dataclass
 class Problem:
     """One positioning problem: robot, start and goal (joint angles), limits and integrator."""
@@ -179,6 +205,8 @@ class Problem:
     batched: bool = True
     #: Shortest free rotation allowed, s (see :func:`connect`).
     min_free: float = 0.0
+    #: Threads of each batched Pinocchio call.
+    threads: int = 1
     evaluations: int = 0  # Eq. 8 evaluations spent so far
 
     @property
@@ -203,10 +231,10 @@ class Problem:
         p = self.robot.p
         return not (np.isfinite(self.limits.lower[p]) or np.isfinite(self.limits.upper[p]))
 
-    def evaluate(self, mid: np.ndarray, *, table: bool = False, coarse: bool = False
-                 ) -> tuple[Connection, PassivePath, PassivePath]:
-        """Integrate both swings of every candidate posture in one batch and connect them,
-        within the limits (:mod:`nonholo.limits`). ``coarse`` uses the search integrator."""
+    def ends(self, mid: np.ndarray, *, table: bool = False, coarse: bool = False) -> Ends:
+        """Integrate both swings of every candidate posture in one batch: the passive joint's
+        state where the swings meet and the largest factors the limits allow
+        (:mod:`nonholo.limits`). ``coarse`` uses the search integrator."""
         mid = np.atleast_2d(np.asarray(mid, dtype=float))
         integrator = (self.search_integrator if coarse and self.search_integrator is not None
                       else self.integrator)
@@ -216,21 +244,35 @@ class Problem:
         # velocity, torque and passive-position limits are read off the swings' tables
         need_table = (table or not self.wrap or np.isfinite(lim.velocity[p])
                       or bool(np.isfinite(lim.torque).any()))
-        path_a = _swing_a(r, sw_a, self.start[p], integrator, need_table, self.batched)
-        path_b = integrate_swing(r, sw_b, self.goal[p], backward=True,
-                                 integrator=integrator, table=need_table, batched=self.batched)
+        path_a = _swing_a(r, sw_a, self.start[p], integrator, need_table, self.batched,
+                          self.threads)
+        path_b = integrate_swing(r, sw_b, self.goal[p], backward=True, integrator=integrator,
+                                 table=need_table, batched=self.batched, threads=self.threads)
         self.evaluations += path_a.evaluations + path_b.evaluations
         th_a, rate_a = path_a.theta[:, -1], path_a.dtheta[:, -1]
         th_b, rate_b = path_b.theta[:, 0], path_b.dtheta[:, 0]
         k_a = np.minimum(swing_kappa_max(r, lim, sw_a, path_a),
                          free_kappa_max(r, lim, mid, th_a, rate_a, th_b, self.wrap))
         k_b = swing_kappa_max(r, lim, sw_b, path_b)
-        conn = connect(th_a, rate_a, th_b, rate_b, k_a, k_b, wrap=self.wrap,
-                       min_free=self.min_free)
-        inside = positions_ok(r, lim, mid, path_a, path_b)
-        if not inside.all():
-            conn = _mask(conn, inside)
-        return conn, path_a, path_b
+        return Ends(mid, th_a, rate_a, th_b, rate_b, k_a, k_b,
+                    positions_ok(r, lim, mid, path_a, path_b), path_a, path_b)
+
+    def connect(self, e: Ends, margin: float = 0.0) -> Connection:
+        """Eq. 9–11 on the swings' ends, within the position limits; ``margin`` (s) lengthens
+        the shortest free rotation allowed."""
+        conn = connect(e.theta_pA, e.rate_pA, e.theta_pB, e.rate_pB, e.kappa_a_max,
+                       e.kappa_b_max, wrap=self.wrap, min_free=self.min_free + margin)
+        return conn if e.inside.all() else _mask(conn, e.inside)
+
+    def evaluate(self, mid: np.ndarray, *, table: bool = False, coarse: bool = False
+                 ) -> tuple[Connection, PassivePath, PassivePath]:
+        """Integrate and connect a batch of candidate postures (:meth:`ends`, :meth:`connect`).
+
+        With ``coarse``, the shortest free rotation is :data:`COARSE_MARGIN` longer: the search
+        integrator's error would otherwise let a posture whose free rotation vanishes pass, and
+        integrated accurately it may have to wait a full turn."""
+        e = self.ends(mid, table=table, coarse=coarse)
+        return self.connect(e, COARSE_MARGIN if coarse else 0.0), e.path_a, e.path_b
 
     def total(self, mid: np.ndarray, coarse: bool = False) -> np.ndarray:
         """Total positioning time of each candidate (inf where the sign condition fails)."""
@@ -244,7 +286,7 @@ class SearchReport:
     method: str
     candidates: int
     feasible: int  # candidates meeting the sign condition
-    best_grid_total: float  # s, best candidate before refinement
+    best_grid_total: float  # s, best candidate before refinement (predicted, one joint)
     refined_total: float  # s
     evaluations: int  # Eq. 8 evaluations (items), search and refinement
 
@@ -263,6 +305,122 @@ def _sobol_candidates(problem: Problem, count: int, span: float, seed: int) -> n
     m = int(np.ceil(np.log2(max(count, 2))))
     pts = qmc.Sobol(d=na, scramble=True, seed=seed).random_base2(m)
     return lo + pts * (hi - lo)
+
+
+#: The cheap one-joint search (:func:`_search_1d`): node spacing (rad) and grid density.
+_NODE_STEP = np.pi / 36.0
+_DENSITY = 16
+#: Distances (rad) short of a located edge at which :func:`_search_1d` takes finalists.
+_EDGE_BACKOFF = (3e-5, 1e-4, 3e-4, 1e-3)
+
+
+def _take(conn: Connection, i: int) -> Connection:
+    """Candidate ``i`` of a connection, as a batch of one."""
+    return Connection(**{f.name: getattr(conn, f.name)[i:i + 1] for f in fields(conn)})
+
+
+def _rows(path: PassivePath, i: np.ndarray | slice) -> PassivePath:
+    """The swings ``i`` of a batch's s-table."""
+    return PassivePath(s=path.s, theta=path.theta[i], dtheta=path.dtheta[i],
+                       ddtheta=path.ddtheta[i], evaluations=0)
+
+
+def _local_minima(total: np.ndarray) -> np.ndarray:
+    """Indices of the finite local minima of a 1-D array, best first."""
+    t = np.where(np.isfinite(total), total, np.inf)
+    left = np.concatenate([[np.inf], t[:-1]])
+    right = np.concatenate([t[1:], [np.inf]])
+    idx = np.flatnonzero(np.isfinite(t) & (t <= left) & (t <= right))
+    return idx[np.argsort(t[idx], kind="stable")]
+
+
+@dataclass(frozen=True)
+class _Search1D:
+    """What :func:`_search_1d` found: the accurate ends of its finalists, their connection,
+    the best one's index, and the size of the interpolated set."""
+
+    ends: Ends
+    conn: Connection
+    best: int
+    assessed: int
+    feasible: int
+    grid_total: float  # the best predicted total on the paper's grid (every ``density``-th)
+
+
+def _search_1d(problem: Problem, span: float, step: float, node_step: float,
+               density: int, minima: int) -> _Search1D | None:
+    """One active joint: the search θ_a0 ± span at ``step`` (the paper's), made cheap.
+
+    θ_pA, dθ_pA/ds, θ_pB and dθ_pB/ds are smooth functions of the intermediate posture θ_am
+    (the solutions of Eq. 8 depend smoothly on the swing's end), so they are integrated with
+    the search integrator at nodes ``node_step`` apart only, and interpolated (cubic splines)
+    onto a grid ``density`` times finer than ``step``. The factors' limits other than the
+    acceleration bound (closed form, Sec. 5) are interpolated as ratios to it. Eq. 9–11 on
+    that grid ranks the postures. The ``minima`` best local minima, their neighbours and, next
+    to an edge of the free rotation, points just short of the edge are then integrated again
+    with the plan's integrator, in one batch, and the best of those is the answer. None if no
+    finalist meets the sign condition.
+    """
+    from scipy.interpolate import CubicSpline
+
+    x0 = float(problem.start_a[0])
+    lo, hi = problem.robot.lower[problem.robot.a][0], problem.robot.upper[problem.robot.a][0]
+    a, b = max(-span, lo - x0), min(span, hi - x0)
+    m = max(4, int(np.ceil((b - a) / node_step)))
+    nodes = np.linspace(a, b, m + 1)
+    e = problem.ends(x0 + nodes[:, None], coarse=True)
+    acc = problem.limits.acceleration
+    # The acceleration bound of Sec. 5 in closed form; the other limits as its ratio.
+    kacc_a = lambda d: np.sqrt(acc[0] / (np.abs(d) * problem.profile.peak_ddf))  # noqa: E731
+    xg = problem.goal_a[0] - x0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ra = np.where(np.isfinite(kacc_a(nodes)), e.kappa_a_max / kacc_a(nodes), 1.0)
+        rb = np.where(np.isfinite(kacc_a(xg - nodes)), e.kappa_b_max / kacc_a(xg - nodes), 1.0)
+    ra, rb = np.clip(np.nan_to_num(ra, nan=1.0), 0, 1), np.clip(np.nan_to_num(rb, nan=1.0), 0, 1)
+    k = np.arange(np.ceil(a / step * density), np.floor(b / step * density) + 1)
+    k = k[k != 0]
+    fine = k * (step / density)
+    spl = CubicSpline(nodes, np.stack([e.theta_pA, e.rate_pA, e.theta_pB, e.rate_pB], axis=1))
+    th_a, rate_a, th_b, rate_b = spl(fine).T
+    with np.errstate(divide="ignore"):
+        k_a = kacc_a(fine) * np.interp(fine, nodes, ra)
+        k_b = kacc_a(xg - fine) * np.interp(fine, nodes, rb)
+    pred = connect(th_a, rate_a, th_b, rate_b, k_a, k_b, wrap=problem.wrap,
+                   min_free=problem.min_free)
+    total = np.where(np.interp(fine, nodes, e.inside.astype(float)) > 1 - 1e-9,
+                     pred.total, np.inf)
+    feasible = int(np.isfinite(total).sum())
+    if feasible == 0:
+        return None
+    # Finalists: each of the best local minima, its neighbours, and, where it lies next to
+    # an edge (the free rotation shrinking to min_free, beyond which it waits a turn more or
+    # is infeasible), points just short of the edge located on the splines: the optimum is
+    # often there.
+    omega = pred.kappa_a * rate_a
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ahead = np.sign(omega) * (th_b - th_a)
+    picks: list[float] = []
+    for i in _local_minima(total)[:minima]:
+        picks += [fine[j] for j in (i - 1, i, i + 1) if 0 <= j < fine.size]
+        branch = np.floor(ahead[i] / TWO_PI + 1e-12) if problem.wrap else 0.0
+        for j in (i - 1, i + 1):
+            if not (0 <= j < fine.size) or not np.isfinite(omega[j]) or omega[j] == 0:
+                continue
+            e_i = (ahead[i] - TWO_PI * branch) / abs(omega[i]) - problem.min_free
+            e_j = (ahead[j] - TWO_PI * branch) / abs(omega[j]) - problem.min_free
+            if e_i >= 0 > e_j:
+                edge = fine[i] + e_i / (e_i - e_j) * (fine[j] - fine[i])
+                towards = np.sign(fine[i] - fine[j])
+                picks += [edge + towards * d for d in _EDGE_BACKOFF]
+    fin_x = np.unique(np.asarray(picks))
+    fin = problem.ends(x0 + fin_x[:, None], table=True)
+    conn = problem.connect(fin)
+    best = int(np.argmin(conn.total))
+    if not np.isfinite(conn.total[best]):
+        return None
+    on_grid = np.mod(k, density) == 0
+    return _Search1D(ends=fin, conn=conn, best=best, assessed=fine.size, feasible=feasible,
+                     grid_total=float(np.min(total[on_grid], initial=np.inf)))
 
 
 def _refine_1d(problem: Problem, best: np.ndarray, best_total: float, step: float,
@@ -359,7 +517,7 @@ def plan(
     seed: int = 0,
     starts: int = 2,
     refine: bool = True,
-    search_steps: int | None = 64,
+    search_steps: int | None = 32,
     finalists: int = 8,
     batched: bool = True,
     min_free: float = 0.0,
@@ -409,7 +567,7 @@ def plan(
                          velocity_limits=velocity_limits)
     check_within(robot, limits, start, "start")
     check_within(robot, limits, goal, "goal")
-    integrator = integrator if integrator is not None else RK4()
+    integrator = integrator if integrator is not None else RK4(DEFAULT_STEPS)
     coarse_integrator = None
     if refine and search_steps is not None and not (
             isinstance(integrator, RK4) and integrator.steps <= search_steps):
@@ -421,6 +579,27 @@ def plan(
                       search_integrator=coarse_integrator, batched=batched,
                       min_free=float(min_free))
     na = robot.a.size
+    if na == 1 and refine:
+        found = _search_1d(problem, span, step, _NODE_STEP, _DENSITY, minima=2)
+        if found is not None:
+            i = found.best
+            conn = _take(found.conn, i)
+            method = (f"grid ±{span:.4g} rad at {step:.4g} rad: RK4 {search_steps} at "
+                      f"{_NODE_STEP:.4g} rad, splined to {found.assessed} postures, "
+                      f"{found.conn.total.size} finalists integrated in full")
+            report = SearchReport(method=method, candidates=found.assessed,
+                                  feasible=found.feasible,
+                                  best_grid_total=found.grid_total,
+                                  refined_total=float(conn.total[0]),
+                                  evaluations=problem.evaluations)
+            result = Plan._build(problem, found.ends.mid[i], conn,
+                                 _rows(found.ends.path_a, slice(i, i + 1)),
+                                 _rows(found.ends.path_b, slice(i, i + 1)), report)
+            if verify:
+                result.verify()
+            return result
+        # Nothing found by the cheap search (rare): the exhaustive one decides.
+        problem.search_integrator, coarse, refine = None, False, False
     if na == 1:
         method = f"grid ±{span:.4g} rad at {step:.4g} rad"
         cands = _grid_candidates(problem, span, step)
@@ -442,32 +621,32 @@ def plan(
     i = int(order[0])
     best, best_total = cands[i], float(totals[i])
     if refine:
-        if na == 1:
-            best, _ = _refine_1d(problem, best, best_total, step, coarse=coarse)
-        else:
-            k = order[: min(starts, feasible)]
-            best, t_nd = _refine_nd(problem, cands[k], totals[k], 0.125 * span, seed=seed,
-                                    coarse=coarse)
-            best, _ = _polish_scipy(problem, best, t_nd, 1e-2, coarse)
+        k = order[: min(starts, feasible)]
+        best, t_nd = _refine_nd(problem, cands[k], totals[k], 0.125 * span, seed=seed,
+                                coarse=coarse)
+        best, _ = _polish_scipy(problem, best, t_nd, 1e-2, coarse)
         if coarse:
-            # Re-rank at full accuracy: the refined posture and the best candidates.
-            top = cands[order[: min(finalists, feasible)]]
-            fin = np.concatenate([best[None], top])
-            fin_totals = problem.total(fin)
-            best_total = float(np.min(fin_totals[1:]))
-            j = int(np.argmin(fin_totals))
-            best, total = fin[j], float(fin_totals[j])
-            if np.isfinite(total):  # polish at full accuracy
-                if na == 1:
-                    best, total = _refine_1d(problem, best, total, step / 64.0, rounds=2)
-                else:
-                    best, total = _refine_nd(problem, best[None], np.array([total]), 1e-2,
-                                             iterations=6)
-            if not np.isfinite(best_total) and not np.isfinite(total):
+            # Re-rank at full accuracy, in one batch: the refined posture and the best
+            # candidates; the plan is built from the best of them.
+            fin = np.concatenate([best[None], cands[order[: min(finalists, feasible)]]])
+            e = problem.ends(fin, table=True)
+            fin_conn = problem.connect(e)
+            j = int(np.argmin(fin_conn.total))
+            if not np.isfinite(fin_conn.total[j]):
                 raise NoPlanError(
                     f"the candidates of the search ({method}) fail the sign condition when "
                     "integrated accurately; try a finer --steps or another goal"
                 )
+            report = SearchReport(method=method, candidates=len(cands), feasible=feasible,
+                                  best_grid_total=float(np.min(fin_conn.total[1:])),
+                                  refined_total=float(fin_conn.total[j]),
+                                  evaluations=problem.evaluations)
+            result = Plan._build(problem, fin[j], _take(fin_conn, j),
+                                 _rows(e.path_a, slice(j, j + 1)),
+                                 _rows(e.path_b, slice(j, j + 1)), report)
+            if verify:
+                result.verify()
+            return result
     conn, path_a, path_b = problem.evaluate(best[None], table=True)
     report = SearchReport(method=method, candidates=len(cands), feasible=feasible,
                           best_grid_total=best_total, refined_total=float(conn.total[0]),
@@ -478,10 +657,10 @@ def plan(
     return result
 
 
-def _spline(path: PassivePath) -> BPoly:
-    """Quintic Hermite interpolant of θ_p(s) through θ_p, dθ_p/ds, d²θ_p/ds² at the nodes."""
-    y = np.stack([path.theta[0], path.dtheta[0], path.ddtheta[0]], axis=-1)
-    return BPoly.from_derivatives(path.s, y)
+def _spline(path: PassivePath) -> PPoly:
+    """Quintic Hermite interpolant of θ_p(s) through θ_p, dθ_p/ds, d²θ_p/ds² at the nodes
+    (the first swing of the table), as a piecewise polynomial built in closed form."""
+    return quintic_hermite(path.s, path.theta[0], path.dtheta[0], path.ddtheta[0])
 
 
 @dataclass(frozen=True)
@@ -555,7 +734,7 @@ class Plan:
     integrator: Integrator
     search: SearchReport
     check: Check | None = None
-    _splines: tuple[BPoly, BPoly] = field(init=False, repr=False)
+    _splines: tuple[PPoly, PPoly] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         self._splines = (_spline(self.path_a), _spline(self.path_b))

@@ -90,7 +90,27 @@ def test_gravity_on_active_joints_only_is_allowed():
     assert not arm.gravity
 
 
-def test_horizontal_arm_keeps_gravity_on_active_torques(planar_2r):
-    """planar_2r is horizontal: gravity (along -z) is on, but exerts no torque on either joint."""
-    assert planar_2r.gravity
-    np.testing.assert_allclose(planar_2r.gravity_torque(np.array([0.4, -1.0])), 0.0, atol=1e-12)
+def test_horizontal_arm_is_known_to_be_free_of_gravity(planar_2r):
+    """planar_2r is horizontal: the model's gravity (along -z) is on, but exerts no torque on
+    any joint in any configuration, so the limits skip the gravity terms."""
+    assert np.linalg.norm(planar_2r.model.gravity.linear) > 9.0
+    assert not planar_2r.gravity
+    rng = np.random.default_rng(0)
+    for th in rng.uniform(-np.pi, np.pi, (20, 2)):
+        np.testing.assert_allclose(planar_2r.gravity_torque(th), 0.0, atol=1e-12)
+
+
+def test_arm_with_a_horizontal_active_axis_keeps_gravity(tmp_path):
+    """The structural test has teeth: a third, active joint about a horizontal axis (gravity
+    torques it; the vertical passive joint still feels none) keeps gravity on."""
+    from urdf_chains import _joint, _link, _robot
+
+    body = (_joint("j1", "continuous", "base_link", "l1") + _link("l1")
+            + _joint("j2", "continuous", "l1", "l2", origin="0.3 0 0", effort=0.0) + _link("l2")
+            + _joint("j3", "continuous", "l2", "l3", origin="0.3 0 0", axis="1 0 0")
+            + _link("l3", com="0 0.1 0"))
+    path = tmp_path / "wrist.urdf"
+    path.write_text(_robot("wrist", body))
+    arm = nonholo.load(urdf=path, passive="j2", gravity=True)
+    assert arm.gravity
+    assert abs(arm.gravity_torque(np.zeros(3))[2]) > 0.1

@@ -23,7 +23,9 @@ def test_paper_search_reproduces_fig5(paper_plan_grid):
 
 def test_refinement_never_loses_to_the_grid(paper_plan, paper_plan_grid):
     assert paper_plan.durations.total <= paper_plan_grid.durations.total + 1e-12
-    assert paper_plan.search.best_grid_total == pytest.approx(paper_plan_grid.durations.total)
+    # the cheap search predicts the paper's exhaustive grid (splined coarse integrations)
+    assert paper_plan.search.best_grid_total == pytest.approx(paper_plan_grid.durations.total,
+                                                              abs=1e-3)
     # the refined optimum stays in the paper's neighbourhood
     assert paper_plan.intermediate[0] == pytest.approx(PAPER_FIG5["intermediate"], abs=0.01)
     assert paper_plan.durations.swing_b == pytest.approx(PAPER_FIG5["swing_b"], abs=0.01)
@@ -125,6 +127,7 @@ def test_planar_3r_plan_lands_on_goal():
     assert p.durations.total <= p.search.best_grid_total
     assert p.check is not None
     assert p.check.final_error < 1e-4 and p.check.final_rate < 1e-3, p.check
-    assert p.check.residual_max < 1e-5
     smp = p.sample_rate(5000.0)
+    # passive torque zero up to the integrator's error: 1e-5 of the active torques' peak
+    assert p.check.residual_max < 1e-5 * np.abs(smp.tau).max(), p.check
     assert np.abs(smp.ddq[:, arm.a]).max() <= 4 * np.pi * (1 + 1e-9)

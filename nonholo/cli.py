@@ -7,7 +7,7 @@
                  [--passive-error RAD] [--mass-error F] [--inertia-error F] [--torque-noise NM]
                  [--encoder RAD] [--period S] [--seed N] [--json] [--out FILE]
     nonholo map (--urdf FILE | --robot NAME) --start A1 .. An --grid J=LO:HI:STEP J=LO:HI:STEP
-                 --csv FILE.csv [--image FIG.png] [--fix J=V ..] [--refine] [--workers N]
+                 --csv FILE.csv [--image FIG.png] [--fix J=V ..] [--search fast|grid] [--workers N]
     nonholo plot FILE.npz .. [--kind state|time|postures|tracking] --out FIG.png|FIG.svg
     nonholo play (the plan's arguments) [--simulate feedback|feedforward] [--speed S] [--rate FPS]
                  [--html FILE.html] [--open]
@@ -33,7 +33,7 @@ import numpy as np
 from .errors import InputError, NonholoError
 from .integrate import RK4, Adaptive
 from .output import check_output_path, write_samples
-from .planner import PAPER_MAX_ACC, Plan, plan
+from .planner import DEFAULT_STEPS, PAPER_MAX_ACC, Plan, plan
 from .robots import DEFAULT_ROBOT, bundled_robots, load
 
 #: The paper's example (Sec. 5, Fig. 5): start, goal and the printed results.
@@ -92,11 +92,15 @@ def _plan_args(p: argparse.ArgumentParser) -> None:
                         "one value / one per joint")
     p.add_argument("--integrator", choices=("rk4", "adaptive"), default="rk4",
                    help="Eq. 8 integrator: the paper's RK4 (default) or adaptive DOP853")
-    p.add_argument("--steps", type=int, default=256, help="RK4 steps per swing (default 256)")
+    p.add_argument("--steps", type=int, default=DEFAULT_STEPS,
+                   help=f"RK4 steps per swing (default {DEFAULT_STEPS}; the paper's: 256)")
     p.add_argument("--tol", type=float, default=1e-10,
                    help="relative tolerance of the adaptive integrator (default 1e-10)")
-    p.add_argument("--no-refine", action="store_true",
-                   help="keep the best search candidate (the paper's grid) without refining it")
+    p.add_argument("--search", choices=("fast", "grid"), default="fast",
+                   help="fast (default): a coarse search refined where it matters; grid: the "
+                        "paper's exhaustive search, every candidate integrated in full (the "
+                        "reference)")
+    p.add_argument("--no-refine", action="store_true", help="the same as --search grid")
     p.add_argument("--seed", type=int, default=0, help="seed of the Sobol search (n-DOF)")
     p.add_argument("--min-free", type=float, default=0.0, metavar="S",
                    help="shortest free rotation, s (default 0); a margin such as 0.05 keeps "
@@ -160,8 +164,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="search theta_a0 +/- this (default pi, the paper's)")
     mp.add_argument("--search-step", type=float, default=np.pi / 180, metavar="RAD",
                     help="search step (default pi/180, the paper's)")
-    mp.add_argument("--refine", action="store_true",
-                    help="refine each goal's best posture (default: the paper's grid search)")
+    mp.add_argument("--search", choices=("fast", "grid"), default="fast",
+                    help="fast (default): a coarse search refined where it matters; grid: the "
+                         "paper's exhaustive search at --search-step (the reference)")
     mp.add_argument("--bound", type=float, default=10.0, metavar="S",
                     help="intervals above this are drawn '+' (default 10 s, the paper's)")
     mp.add_argument("--workers", type=int, default=None,
@@ -279,7 +284,8 @@ def _load_and_plan(args: argparse.Namespace, *, verify: bool) -> tuple[Plan, flo
     t0 = time.perf_counter()
     result = plan(robot, args.start, args.goal, max_acc=args.max_acc, torque_limits=torque,
                   velocity_limits=velocity, integrator=_integrator(args),
-                  refine=not args.no_refine, seed=args.seed, min_free=args.min_free,
+                  refine=not (args.no_refine or args.search == "grid"), seed=args.seed,
+                  min_free=args.min_free,
                   verify=verify)
     return result, time.perf_counter() - t0
 
@@ -386,7 +392,8 @@ def _cmd_map(args: argparse.Namespace) -> int:
     spec.load()  # refuse a bad robot before starting workers
     fmap = feasibility_map(spec, args.start, axes, fixed=_lock(args.fix), workers=args.workers,
                            progress=sys.stderr.isatty(), max_acc=args.max_acc,
-                           span=args.search_span, step=args.search_step, refine=args.refine)
+                           span=args.search_span, step=args.search_step,
+                           refine=args.search == "fast")
     fmap.write_csv(csv_path)
     found = [p for p in fmap.points if p.found]
     under = [p for p in found if p.total <= args.bound]

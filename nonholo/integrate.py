@@ -216,10 +216,20 @@ def _as_index(idx: np.ndarray) -> slice | np.ndarray:
 _CHUNK_BYTES = 4 << 20
 
 
-def _rk4_batched(robot: UnderactuatedRobot, swing: Swing, th0: np.ndarray, s0: float, s1: float,
-                 N: int, threads: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                    np.ndarray, int]:
-    """RK4 on Eq. 8 for a batch, one ``rneaInParallel`` call of B items per stage.
+@dataclass(frozen=True)
+class SwingJob:
+    """One batch of swings to integrate: from rest at s = 0 (Swing A) or, ``backward``, at
+    s = 1 (Swing B). ``theta_rest`` (B,) rad."""
+
+    swing: Swing
+    theta_rest: np.ndarray
+    backward: bool = False
+
+
+def _rk4_batched(robot: UnderactuatedRobot, jobs: list[SwingJob], N: int, threads: int = 1
+                 ) -> tuple[list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]], int]:
+    """RK4 on Eq. 8 for several batches of swings at once (forward and backward alike), one
+    ``rneaInParallel`` call per stage for all of them.
 
     The same numbers as RK4 over :class:`Eq8` (to rounding), with less work per stage:
 
@@ -228,28 +238,35 @@ def _rk4_batched(robot: UnderactuatedRobot, swing: Swing, th0: np.ndarray, s0: f
       filled at once (vectorised over the stages); a stage only writes the passive joint's row;
     - m_pp, the passive joint's diagonal of M(θ), is the inertia of the links beyond it about
       its axis: it depends on the joints distal to the passive one only, all active, so it is
-      known at every stage beforehand (one batched call per chunk).
+      known at every stage beforehand (one batched call per chunk);
+    - Swing A (forward) and Swing B (backward, a negative step) share the stages: both have
+      N steps of 1/N.
 
-    Returns the nodes, θ_p, dθ_p/ds, d²θ_p/ds² tables ((B, N+1) each) and the number of
-    batched calls (stages).
+    Returns, per job, the nodes (ascending), θ_p, dθ_p/ds, d²θ_p/ds² ((B, N+1) each), and the
+    number of batched calls (stages).
     """
-    start, delta = swing.start, swing.delta  # (B, n-1)
-    B = start.shape[0]
     r = robot
     n, nq, p = r.n, r.model.nq, r.p
     iq = int(r.model.idx_qs[p + 1])
     circ = bool(r.continuous[p])
-    h = (s1 - s0) / N
+    sizes = [j.swing.start.shape[0] for j in jobs]
+    B = sum(sizes)
+    s0 = np.concatenate([np.full(b, 1.0 if j.backward else 0.0) for j, b in zip(jobs, sizes)])
+    h = np.concatenate([np.full(b, -1.0 / N if j.backward else 1.0 / N)
+                        for j, b in zip(jobs, sizes)])
     hh, h6 = 0.5 * h, h / 6.0
+    start = np.concatenate([j.swing.start for j in jobs])
+    delta = np.concatenate([j.swing.delta for j in jobs])
+    groups = [(slice(sum(sizes[:i]), sum(sizes[:i + 1])), j) for i, j in enumerate(jobs)]
     pool = r._pool(False, threads)
     rnea = pin.rneaInParallel
     tau = np.empty((n, B), order="F")
     t_p = tau[p]
-    prof = swing.profile
     YT = np.empty((N + 1, 2, B))  # θ_p and dθ_p/ds at the nodes
     DDTH = np.empty((N + 1, B))
     Y = np.zeros((2, B))
-    Y[0] = th0
+    Y[0] = np.concatenate([np.broadcast_to(np.asarray(j.theta_rest, float), (b,))
+                           for j, b in zip(jobs, sizes)])
     YT[0] = Y
     Ys, tmp, F1, F2, F3, F4 = (np.empty((2, B)) for _ in range(6))
     per_stage = B * (nq + 2 * n) * 8
@@ -258,13 +275,19 @@ def _rk4_batched(robot: UnderactuatedRobot, swing: Swing, th0: np.ndarray, s0: f
     for k0 in range(0, N, chunk):
         k1 = min(N, k0 + chunk)
         K = 2 * (k1 - k0) + 1
-        s = s0 + hh * (2 * k0 + np.arange(K))
-        f, df, ddf = prof.f(s), prof.df(s), prof.ddf(s)
-        th = np.zeros((K * B, n))
-        th[:, r.a] = (start[None] + f[:, None, None] * delta[None]).reshape(K * B, -1)
-        Q = np.ascontiguousarray(r.configuration(th).T).reshape(K, B, nq)
+        steps = 2 * k0 + np.arange(K)
+        f, df, ddf = (np.empty((K, B)) for _ in range(3))
+        for sl, job in groups:  # each job's profile at its own stages (s ascending or not)
+            s = s0[sl][0] + hh[sl][0] * steps
+            prof = job.swing.profile
+            f[:, sl], df[:, sl], ddf[:, sl] = (np.asarray(prof.f(s))[:, None],
+                                                np.asarray(prof.df(s))[:, None],
+                                                np.asarray(prof.ddf(s))[:, None])
+        th = np.zeros((K, B, n))
+        th[:, :, r.a] = start[None] + f[:, :, None] * delta[None]
+        Q = np.ascontiguousarray(r.configuration(th.reshape(K * B, n)).T).reshape(K, B, nq)
         V = np.zeros((K, B, n))
-        V[:, :, r.a] = df[:, None, None] * delta[None]
+        V[:, :, r.a] = df[:, :, None] * delta[None]
         A = np.zeros((K, B, n))
         # m_pp at every stage (θ_p = 0 in Q: m_pp does not depend on it): M e_p, v = 0.
         E = np.zeros((n, K * B), order="F")
@@ -272,7 +295,7 @@ def _rk4_batched(robot: UnderactuatedRobot, swing: Swing, th0: np.ndarray, s0: f
         M_p = np.empty((n, K * B), order="F")
         rnea(threads, pool, np.asfortranarray(Q.reshape(K * B, nq).T), np.zeros_like(E), E, M_p)
         m_pp = -M_p[p].reshape(K, B)  # negated: Eq. 8 is −τ_p / m_pp
-        A[:, :, r.a] = ddf[:, None, None] * delta[None]
+        A[:, :, r.a] = ddf[:, :, None] * delta[None]
         # Per stage: Fortran-ordered (nq, B) views and the passive rows a stage writes.
         Qt, Vt, At = [Q[j].T for j in range(K)], [V[j].T for j in range(K)], [A[j].T for j in range(K)]
         rows = [Q[j, :, iq] for j in range(K)]
@@ -316,8 +339,41 @@ def _rk4_batched(robot: UnderactuatedRobot, swing: Swing, th0: np.ndarray, s0: f
             rhs(K - 1, Y, F1)
             DDTH[N] = F1[1]
             calls += 1
-    nodes = s0 + h * np.arange(N + 1)
-    return nodes, YT[:, 0].T, YT[:, 1].T, DDTH.T, calls
+    out = []
+    for sl, job in groups:
+        th, dth, ddth = YT[:, 0, sl].T, YT[:, 1, sl].T, DDTH[:, sl].T
+        nodes = np.arange(N + 1) / N
+        if job.backward:
+            nodes, th, dth, ddth = 1.0 - nodes, th[:, ::-1], dth[:, ::-1], ddth[:, ::-1]
+            nodes = nodes[::-1]
+        out.append((nodes, np.ascontiguousarray(th), np.ascontiguousarray(dth),
+                    np.ascontiguousarray(ddth)))
+    return out, calls
+
+
+def integrate_swings(robot: UnderactuatedRobot, jobs: list[SwingJob], *,
+                     integrator: Integrator = RK4(), table: bool = True, batched: bool = True,
+                     threads: int = 1) -> list[PassivePath]:
+    """Integrate several batches of swings (:class:`SwingJob`); with the batched RK4 all of
+    them share each stage's Pinocchio call (Swing A and Swing B of a search together)."""
+    jobs = [SwingJob(_as_batch(j.swing), np.broadcast_to(
+        np.asarray(j.theta_rest, dtype=float), (_as_batch(j.swing).start.shape[0],)).copy(),
+        j.backward) for j in jobs]
+    if not (batched and isinstance(integrator, RK4)):
+        return [integrate_swing(robot, j.swing, j.theta_rest, backward=j.backward,
+                                integrator=integrator, table=table, batched=batched,
+                                threads=threads) for j in jobs]
+    tables, calls = _rk4_batched(robot, jobs, int(integrator.steps), threads)
+    return [PassivePath(s=s, theta=th, dtheta=dth, ddtheta=ddth,
+                        evaluations=calls * j.swing.start.shape[0])
+            for (s, th, dth, ddth), j in zip(tables, jobs)]
+
+
+def _as_batch(swing: Swing) -> Swing:
+    """The swing as a batch: (B, n-1) ends."""
+    if np.ndim(swing.start) == 2:
+        return swing
+    return Swing(swing.start[None], swing.end[None], swing.profile)
 
 
 def eq8(robot: UnderactuatedRobot, swing: Swing, s: float, theta_p: np.ndarray,
@@ -351,21 +407,17 @@ def integrate_swing(
             :class:`Eq8Plain` (for benchmarks).
         threads: Threads of each batched Pinocchio call (``rneaInParallel``).
     """
-    batch = np.ndim(swing.start) == 2
-    B = swing.start.shape[0] if batch else 1
-    if not batch:
-        swing = Swing(swing.start[None], swing.end[None], swing.profile)
+    if isinstance(integrator, RK4) and batched:
+        return integrate_swings(robot, [SwingJob(swing, theta_rest, backward)],
+                                integrator=integrator, threads=threads)[0]
+    swing = _as_batch(swing)
+    B = swing.start.shape[0]
     th0 = np.broadcast_to(np.asarray(theta_rest, dtype=float), (B,)).copy()
     dth0 = np.zeros(B)
     s0, s1 = (1.0, 0.0) if backward else (0.0, 1.0)
-    rhs = (Eq8(robot, swing, threads) if batched else Eq8Plain(robot, swing)) \
-        if not (batched and isinstance(integrator, RK4)) else None
+    rhs = Eq8(robot, swing, threads) if batched else Eq8Plain(robot, swing)
 
-    if isinstance(integrator, RK4) and batched:
-        nodes, th, dth, ddth, calls = _rk4_batched(robot, swing, th0, s0, s1,
-                                                   int(integrator.steps), threads)
-        evaluations = calls * B
-    elif isinstance(integrator, RK4):
+    if isinstance(integrator, RK4):
         N = int(integrator.steps)
         h = (s1 - s0) / N
         nodes = s0 + h * np.arange(N + 1)

@@ -26,7 +26,7 @@ from scipy.interpolate import PPoly
 from scipy.stats import qmc
 
 from .errors import InputError, NoPlanError
-from .integrate import RK4, Integrator, PassivePath, integrate_swing, quintic_hermite
+from .integrate import RK4, Integrator, PassivePath, SwingJob, integrate_swings, quintic_hermite
 from .limits import (
     Limits,
     check_within,
@@ -43,6 +43,9 @@ TWO_PI = 2.0 * np.pi
 #: RK4 steps of a plan by default: the simulation of the paper's example then lands within
 #: 1e-7 rad, planar_3r's within 6e-7 rad (benchmarks/bench_accuracy.py); the paper used 256.
 DEFAULT_STEPS = 128
+#: RK4 steps of the fast search's ranking, one active joint (splined) and several.
+SEARCH_STEPS_1D = 32
+SEARCH_STEPS_ND = 16
 #: Extra shortest free rotation (s) while candidates are ranked with the search integrator.
 COARSE_MARGIN = 1e-3
 #: The paper's acceleration limit of the active joint (Sec. 5), rad/s².
@@ -134,26 +137,33 @@ def connect(
 _SWING_A_CACHE_SIZE = 4
 
 
-def _swing_a(robot: UnderactuatedRobot, swing: Swing, theta_p0: float, integrator: Integrator,
-             table: bool, batched: bool = True, threads: int = 1) -> PassivePath:
-    """Swing A of a batch, integrated forward from rest (cached for large batches)."""
-    if swing.end.shape[0] < 32:
-        return integrate_swing(robot, swing, theta_p0, integrator=integrator, table=table,
-                               batched=batched, threads=threads)
+def _both_swings(robot: UnderactuatedRobot, sw_a: Swing, sw_b: Swing, theta_p0: float,
+                 theta_pd: float, integrator: Integrator, table: bool, batched: bool = True,
+                 threads: int = 1) -> tuple[PassivePath, PassivePath]:
+    """Swing A forward from rest at θ_p0 and Swing B backward from rest at θ_pd, for a batch
+    of postures, integrated together (one Pinocchio call per stage for both). Swing A of a
+    large batch is cached: it is the same for every goal of a map."""
+    key = None
+    if sw_a.end.shape[0] >= 32:
+        key = (float(theta_p0), sw_a.start.tobytes(), sw_a.end.tobytes(), repr(integrator),
+               table, repr(sw_a.profile), batched)
     cache = robot.swing_a_cache
-    key = (float(theta_p0), swing.start.tobytes(), swing.end.tobytes(), repr(integrator),
-           table, repr(swing.profile), batched)
-    hit = cache.get(key)
-    if hit is None:
-        hit = integrate_swing(robot, swing, theta_p0, integrator=integrator, table=table,
-                              batched=batched, threads=threads)
+    hit = cache.get(key) if key is not None else None
+    job_b = SwingJob(sw_b, np.full(sw_b.end.shape[0], theta_pd), backward=True)
+    if hit is not None:
+        path_a = PassivePath(s=hit.s, theta=hit.theta, dtheta=hit.dtheta, ddtheta=hit.ddtheta,
+                             evaluations=0)
+        (path_b,) = integrate_swings(robot, [job_b], integrator=integrator, table=table,
+                                     batched=batched, threads=threads)
+        return path_a, path_b
+    job_a = SwingJob(sw_a, np.full(sw_a.end.shape[0], theta_p0))
+    path_a, path_b = integrate_swings(robot, [job_a, job_b], integrator=integrator,
+                                      table=table, batched=batched, threads=threads)
+    if key is not None:
         if len(cache) >= _SWING_A_CACHE_SIZE:
             cache.pop(next(iter(cache)))
-        cache[key] = hit
-    else:
-        hit = PassivePath(s=hit.s, theta=hit.theta, dtheta=hit.dtheta, ddtheta=hit.ddtheta,
-                          evaluations=0)
-    return hit
+        cache[key] = path_a
+    return path_a, path_b
 
 
 def _mask(conn: Connection, keep: np.ndarray) -> Connection:
@@ -244,10 +254,8 @@ class Problem:
         # velocity, torque and passive-position limits are read off the swings' tables
         need_table = (table or not self.wrap or np.isfinite(lim.velocity[p])
                       or bool(np.isfinite(lim.torque).any()))
-        path_a = _swing_a(r, sw_a, self.start[p], integrator, need_table, self.batched,
-                          self.threads)
-        path_b = integrate_swing(r, sw_b, self.goal[p], backward=True, integrator=integrator,
-                                 table=need_table, batched=self.batched, threads=self.threads)
+        path_a, path_b = _both_swings(r, sw_a, sw_b, self.start[p], self.goal[p], integrator,
+                                      need_table, self.batched, self.threads)
         self.evaluations += path_a.evaluations + path_b.evaluations
         th_a, rate_a = path_a.theta[:, -1], path_a.dtheta[:, -1]
         th_b, rate_b = path_b.theta[:, 0], path_b.dtheta[:, 0]
@@ -442,32 +450,35 @@ def _refine_1d(problem: Problem, best: np.ndarray, best_total: float, step: floa
 
 def _refine_nd(problem: Problem, starts: np.ndarray, start_totals: np.ndarray, step: float,
                iterations: int = 30, min_step: float = 1e-4, seed: int = 0,
-               coarse: bool = False) -> tuple[np.ndarray, float]:
+               coarse: bool = False, scales: tuple[float, ...] = (1.0, 1.0 / 3.0, 1.0 / 9.0),
+               random_dirs: int | None = None) -> tuple[np.ndarray, float]:
     """Batched multi-start, multi-scale pattern search for several active joints.
 
     Every start keeps a step h. Each iteration evaluates, for every start still running and
-    all in one batch, ±h along each joint and 2(n-1) fresh random unit directions, each at the
-    lengths h, h/3 and h/9. A start moves to its best improvement and sets h to twice the
-    length that found it (at most ``step``); when nothing improves, h /= 27. A start stops when
-    h < ``min_step`` (rad). Returns the best posture found: never worse than the best start.
+    all in one batch, ±h along each joint and ``random_dirs`` (default 2(n-1)) fresh random
+    unit directions, each at the lengths h·``scales``. A start moves to its best improvement
+    and sets h to twice the length that found it (at most ``step``); when nothing improves, h
+    shrinks by 3/min(scales). A start stops when h < ``min_step`` (rad). Returns the best
+    posture found: never worse than the best start.
     """
     k, na = starts.shape
     rng = np.random.default_rng(seed)
     robot = problem.robot
     lo, hi = robot.lower[robot.a], robot.upper[robot.a]
-    scales = np.array([1.0, 1.0 / 3.0, 1.0 / 9.0])
+    sc = np.asarray(scales, dtype=float)
+    n_rand = 2 * na if random_dirs is None else int(random_dirs)
     centres, totals = starts.copy(), start_totals.astype(float).copy()
     h = np.full(k, step)
     for _ in range(iterations):
         running = np.flatnonzero(h >= min_step)
         if running.size == 0:
             break
-        extra = rng.normal(size=(2 * na, na))
+        extra = rng.normal(size=(n_rand, na))
         dirs = np.concatenate([np.eye(na), -np.eye(na),
                                extra / np.linalg.norm(extra, axis=1, keepdims=True)])
-        m = 3 * len(dirs)
-        unit = np.tile(dirs, (3, 1))
-        lengths = h[running][:, None] * np.repeat(scales, len(dirs))[None, :]  # (r, m)
+        m = sc.size * len(dirs)
+        unit = np.tile(dirs, (sc.size, 1))
+        lengths = h[running][:, None] * np.repeat(sc, len(dirs))[None, :]  # (r, m)
         cands = np.clip(centres[running][:, None, :] + lengths[..., None] * unit[None], lo, hi)
         got = problem.total(cands.reshape(-1, na), coarse).reshape(running.size, m)
         best = np.argmin(got, axis=1)
@@ -476,7 +487,7 @@ def _refine_nd(problem: Problem, starts: np.ndarray, start_totals: np.ndarray, s
                 centres[i], totals[i] = cands[j, best[j]], got[j, best[j]]
                 h[i] = min(step, 2.0 * lengths[j, best[j]])
             else:
-                h[i] /= 27.0
+                h[i] *= sc.min() / 3.0
     i = int(np.argmin(totals))
     return centres[i], float(totals[i])
 
@@ -517,10 +528,11 @@ def plan(
     seed: int = 0,
     starts: int = 2,
     refine: bool = True,
-    search_steps: int | None = 32,
+    search_steps: int | None = None,
     finalists: int = 8,
     batched: bool = True,
     min_free: float = 0.0,
+    threads: int = 1,
     verify: bool = True,
 ) -> Plan:
     """Plan a rest-to-rest positioning from ``start`` to ``goal`` (Sec. 3).
@@ -535,25 +547,31 @@ def plan(
             (n-1,)). Checked in closed form along both swings and the free rotation.
         velocity_limits: ``"urdf"`` (default: the URDF velocities; none where it gives none
             or 0), None, or rad/s per joint ((n,) or scalar), passive joint included.
-        integrator: :class:`~nonholo.integrate.RK4` (default, 256 steps) or
-            :class:`~nonholo.integrate.Adaptive`.
+        integrator: :class:`~nonholo.integrate.RK4` (default, :data:`DEFAULT_STEPS` steps)
+            or :class:`~nonholo.integrate.Adaptive`.
         span, step: The one-active-joint search θ_a0 ± span at ``step`` (rad; paper: π, π/180).
         candidates: Size of the Sobol set for several active joints.
         seed: Seed of the Sobol set and of the refinement (deterministic for a given seed).
         starts: Number of best Sobol candidates refined (together, in one batch).
-        refine: Refine the best candidate to the local optimum of the total time. Without
-            it, every candidate is integrated with ``integrator`` (the paper's exhaustive
-            search, the reference).
-        search_steps: With ``refine``, candidates are ranked and refined with RK4 at this many
-            steps; then the refined posture and the ``finalists`` best candidates are
-            re-evaluated with ``integrator``, the best is polished with it, and the plan is
-            built with it. None ranks with ``integrator`` too.
-        finalists: Candidates re-evaluated with ``integrator`` after a coarse search.
+        refine: The fast search (default). One active joint: the swings are integrated at
+            5° nodes with RK4 at ``search_steps``, splined onto a grid 16 times finer than
+            ``step``, and the best local minima (with points just short of their edges) are
+            integrated in full (:func:`_search_1d`). Several: the Sobol set is ranked with
+            RK4 at ``search_steps``, the best ``starts`` are refined (pattern search, then
+            Nelder–Mead), and the refined posture with the ``finalists`` best candidates is
+            integrated in full. ``refine=False`` integrates every candidate with
+            ``integrator``: the paper's exhaustive search (``--search grid``), the reference.
+        search_steps: RK4 steps of the fast search's ranking (default: 32 for one active
+            joint, whose splines need the accuracy; 16 for several).
+        finalists: Sobol candidates integrated in full after the ranking (several joints).
         batched: One batched Pinocchio call per integrator stage for all candidates
             (default), or the plain loop over candidates (same numbers; for benchmarks).
         min_free: Shortest free rotation, s (default 0). The time-optimal plan often has
             almost none, which a feedback controller under errors may miss (then it waits a
             full turn); a margin such as 0.05 s costs little and avoids that.
+        threads: Threads of each batched Pinocchio call (``rneaInParallel``). 1 by default:
+            on 2 cores a second thread gains little for the small batches of the fast
+            search, and a map already runs one process per core (benchmarks/bench_map.py).
         verify: Compute the plan's checks (passive torque residual, independent simulation).
 
     Raises:
@@ -569,7 +587,9 @@ def plan(
     check_within(robot, limits, goal, "goal")
     integrator = integrator if integrator is not None else RK4(DEFAULT_STEPS)
     coarse_integrator = None
-    if refine and search_steps is not None and not (
+    if search_steps is None:
+        search_steps = SEARCH_STEPS_1D if robot.a.size == 1 else SEARCH_STEPS_ND
+    if refine and not (
             isinstance(integrator, RK4) and integrator.steps <= search_steps):
         coarse_integrator = RK4(int(search_steps))
     coarse = coarse_integrator is not None
@@ -577,7 +597,7 @@ def plan(
         raise InputError(f"min_free must be a non-negative time in s, got {min_free}")
     problem = Problem(robot, start, goal, limits, integrator,
                       search_integrator=coarse_integrator, batched=batched,
-                      min_free=float(min_free))
+                      min_free=float(min_free), threads=int(threads))
     na = robot.a.size
     if na == 1 and refine:
         found = _search_1d(problem, span, step, _NODE_STEP, _DENSITY, minima=2)

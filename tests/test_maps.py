@@ -23,21 +23,32 @@ def test_parse_axis_reads_pi():
             parse_axis(bad)
 
 
-@pytest.fixture(scope="module")
-def fig4(tmp_path_factory):
-    """The paper's Fig. 4 grid with the paper's search, through the CLI (2 processes)."""
-    d = tmp_path_factory.mktemp("fig4")
+def _fig4_map(d, *search: str) -> list[dict[str, str]]:
     code = main(["map", "--robot", "planar_2r", "--passive", "joint2", "--start", "0", "0",
                  "--grid", "joint1=0:pi:pi/12", "joint2=-pi:pi:pi/12", "--workers", "2",
-                 "--csv", str(d / "fig4.csv"), "--image", str(d / "fig4.png")])
+                 "--csv", str(d / "fig4.csv"), "--image", str(d / "fig4.png"), *search])
     assert code == 0
     with open(d / "fig4.csv") as fh:
-        rows = list(csv.DictReader(fh))
-    return rows, d
+        return list(csv.DictReader(fh))
 
 
-def test_fig4_most_goals_within_10_s(fig4):
-    rows, d = fig4
+@pytest.fixture(scope="module")
+def fig4(tmp_path_factory):
+    """The paper's Fig. 4 grid with the paper's exhaustive search, through the CLI (2 procs)."""
+    d = tmp_path_factory.mktemp("fig4")
+    return _fig4_map(d, "--search", "grid"), d
+
+
+@pytest.fixture(scope="module")
+def fig4_fast(tmp_path_factory):
+    """The same map with the default, fast search."""
+    d = tmp_path_factory.mktemp("fig4_fast")
+    return _fig4_map(d), d
+
+
+@pytest.mark.parametrize("which", ["fig4", "fig4_fast"])
+def test_fig4_most_goals_within_10_s(which, request):
+    rows, d = request.getfixturevalue(which)
     assert len(rows) == 324  # 13 x 25 goals, less the start
     found = [r for r in rows if r["found"] == "1"]
     assert len(found) >= 0.95 * 324
@@ -89,20 +100,21 @@ def test_map_cli_refusals(argv, needle, tmp_path, capsys):
     assert code == 2 and needle in err and len(err.strip().splitlines()) == 1
 
 
-def test_default_search_is_never_worse_than_the_exhaustive_one(fig4):
-    """Over the Fig. 4 goals, the default search (candidates ranked with RK4 64, refined,
-    finalists re-planned with RK4 256) is never more than 1e-3 s above the paper's exhaustive
-    ±π at π/180 search with RK4 256, and finds every goal that it finds."""
-    rows, _ = fig4
-    exhaustive = {(round(float(r["goal_joint1"]), 9), round(float(r["goal_joint2"]), 9)):
-                  (r["found"] == "1", float(r["total"])) for r in rows}
-    axes = dict([parse_axis("joint1=0:pi:pi/12"), parse_axis("joint2=-pi:pi:pi/12")])
-    fast = feasibility_map(SPEC, [0, 0], axes, workers=2, refine=True)
+def test_default_search_is_never_worse_than_the_exhaustive_one(fig4, fig4_fast):
+    """Over the Fig. 4 goals, the default search (5° nodes with RK4 32, splined, finalists
+    integrated in full) is never more than 1e-3 s above the paper's exhaustive ±π at π/180
+    search (every candidate integrated in full), and finds every goal that it finds."""
+    def by_goal(rows):
+        return {(round(float(r["goal_joint1"]), 9), round(float(r["goal_joint2"]), 9)):
+                (r["found"] == "1", float(r["total"]) if r["found"] == "1" else np.inf)
+                for r in rows}
+
+    exhaustive, fast = by_goal(fig4[0]), by_goal(fig4_fast[0])
+    assert exhaustive.keys() == fast.keys()
     better = 0
-    for p in fast.points:
-        found, total = exhaustive[(round(p.goal[0], 9), round(p.goal[1], 9))]
+    for goal, (found, total) in exhaustive.items():
         if found:
-            assert p.found, p
-            assert p.total <= total + 1e-3, (p.goal, p.total, total)
-            better += p.total < total - 1e-6
-    assert better > 0.9 * len(fast.points)  # refinement pays almost everywhere
+            assert fast[goal][0], goal
+            assert fast[goal][1] <= total + 1e-3, (goal, fast[goal][1], total)
+            better += fast[goal][1] < total - 1e-6
+    assert better > 0.9 * len(fast)  # the finer, continuous search pays almost everywhere

@@ -199,16 +199,16 @@ def free_kappa_max(robot: UnderactuatedRobot, limits: Limits, mid: np.ndarray,
     if wrap:
         gap = np.mod(gap, 2 * np.pi)
     gap = np.maximum(gap, 0.0)
-    u = np.linspace(0.0, 1.0, FREE_POINTS)
+    K = FREE_POINTS if B <= 64 else FREE_POINTS // 4  # a large batch is a search: ranked
+    u = np.linspace(0.0, 1.0, K)
     phi = theta_pA[:, None] + sign[:, None] * gap[:, None] * u[None, :]  # (B, K)
-    th = robot.join(np.broadcast_to(mid[:, None, :], (B, FREE_POINTS, mid.shape[1])), phi)
-    dth = robot.join(np.zeros((B, FREE_POINTS, mid.shape[1])),
-                     np.broadcast_to(rate_pA[:, None], (B, FREE_POINTS)))
-    th, dth = th.reshape(B * FREE_POINTS, -1), dth.reshape(B * FREE_POINTS, -1)
+    th = robot.join(np.broadcast_to(mid[:, None, :], (B, K, mid.shape[1])), phi)
+    dth = robot.join(np.zeros((B, K, mid.shape[1])), np.broadcast_to(rate_pA[:, None], (B, K)))
+    th, dth = th.reshape(B * K, -1), dth.reshape(B * K, -1)
     T = robot.rnea(th, dth, np.zeros_like(th), gravity=False)[:, robot.a]
     G = _gravity(robot, th)
-    k2 = _torque_bound(limits.torque, T.reshape(B, FREE_POINTS, -1),
-                       G.reshape(B, FREE_POINTS, -1)) * (1 - TABLE_MARGIN)
+    k2 = _torque_bound(limits.torque, T.reshape(B, K, -1), G.reshape(B, K, -1)) * (
+        1 - TABLE_MARGIN)
     return np.minimum(k, np.sqrt(np.maximum(k2, 0.0)))
 
 

@@ -449,7 +449,7 @@ def _refine_1d(problem: Problem, best: np.ndarray, best_total: float, step: floa
 
 
 def _refine_nd(problem: Problem, starts: np.ndarray, start_totals: np.ndarray, step: float,
-               iterations: int = 30, min_step: float = 1e-4, seed: int = 0,
+               iterations: int = 30, min_step: float = 1e-3, seed: int = 0,
                coarse: bool = False, scales: tuple[float, ...] = (1.0, 1.0 / 3.0, 1.0 / 9.0),
                random_dirs: int | None = None) -> tuple[np.ndarray, float]:
     """Batched multi-start, multi-scale pattern search for several active joints.
@@ -493,7 +493,7 @@ def _refine_nd(problem: Problem, starts: np.ndarray, start_totals: np.ndarray, s
 
 
 def _polish_scipy(problem: Problem, best: np.ndarray, total: float, step: float,
-                  coarse: bool, max_evaluations: int = 40) -> tuple[np.ndarray, float]:
+                  coarse: bool, max_evaluations: int = 24) -> tuple[np.ndarray, float]:
     """Local refinement of the total time with ``scipy.optimize.minimize`` (Nelder–Mead, a
     simplex of size ``step`` around ``best``), after the batched pattern search. Candidates
     failing the sign condition or the limits count as +inf; never returns a worse posture."""

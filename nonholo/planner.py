@@ -615,9 +615,7 @@ def plan(
             result = Plan._build(problem, found.ends.mid[i], conn,
                                  _rows(found.ends.path_a, slice(i, i + 1)),
                                  _rows(found.ends.path_b, slice(i, i + 1)), report)
-            if verify:
-                result.verify()
-            return result
+            return _finish(result, verify)
         # Nothing found by the cheap search (rare): the exhaustive one decides.
         problem.search_integrator, coarse, refine = None, False, False
     if na == 1:
@@ -664,16 +662,36 @@ def plan(
             result = Plan._build(problem, fin[j], _take(fin_conn, j),
                                  _rows(e.path_a, slice(j, j + 1)),
                                  _rows(e.path_b, slice(j, j + 1)), report)
-            if verify:
-                result.verify()
-            return result
+            return _finish(result, verify)
     conn, path_a, path_b = problem.evaluate(best[None], table=True)
     report = SearchReport(method=method, candidates=len(cands), feasible=feasible,
                           best_grid_total=best_total, refined_total=float(conn.total[0]),
                           evaluations=problem.evaluations)
     result = Plan._build(problem, best, conn, path_a, path_b, report)
-    if verify:
-        result.verify()
+    return _finish(result, verify)
+
+
+#: A plan whose independent simulation ends farther than this from the goal (rad), or turning
+#: faster than CHECK_RATE (rad/s), is refused rather than returned.
+CHECK_ERROR = 1e-4
+CHECK_RATE = 1e-3
+
+
+def _finish(result: Plan, verify: bool) -> Plan:
+    """Verify the plan (when asked) and refuse it when its own check fails: never a silently
+    wrong plan."""
+    if not verify:
+        return result
+    c = result.verify()
+    if not (c.final_error <= CHECK_ERROR and c.final_rate <= CHECK_RATE):
+        d = result.durations
+        raise NoPlanError(
+            f"the plan found fails its own check: the independent simulation ends "
+            f"{c.final_error:.2g} rad from the goal and turning at {c.final_rate:.2g} rad/s "
+            f"(allowed {CHECK_ERROR:g} rad, {CHECK_RATE:g} rad/s) after {d.total:.4g} s, "
+            f"{d.free:.4g} s of it free rotation, which magnifies the integrator's error; try "
+            "more integrator steps (--steps), or another goal"
+        )
     return result
 
 

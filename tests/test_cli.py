@@ -174,8 +174,11 @@ REFUSALS = [
                  ("--steps", "at least 1"), id="rk4-steps-0"),
     pytest.param(lambda t: plan_args("--integrator", "adaptive", "--tol", "0"),
                  ("--tol", "positive"), id="adaptive-tol-0"),
-    pytest.param(lambda t: plan_args("--steps", "64", goal=["-0.01", "0.01"]),
+    pytest.param(lambda t: plan_args("--steps", "64", "--search", "grid",
+                                     goal=["-0.01", "0.01"]),
                  ("no intermediate posture", "sign condition"), id="no-plan"),
+    pytest.param(lambda t: plan_args("--steps", "64", goal=["-0.01", "0.01"]),
+                 ("fails its own check", "--steps"), id="plan-fails-its-check"),
 ]
 
 

@@ -208,7 +208,9 @@ def test_gravity_on_passive_joint(passive: str) -> None:
 
 def test_gravity_along_passive_axis_is_accepted() -> None:
     arm = load("planar_2r", passive="joint2")  # gravity along -z, axes along z
-    assert arm.gravity is True and arm.passive_name == "joint2"
+    assert arm.passive_name == "joint2"
+    assert np.linalg.norm(arm.model.gravity.linear) > 9.0  # kept in the model, but it
+    assert arm.gravity is False  # torques no joint of a horizontal arm
 
 
 def test_mimic_joint_in_model(tmp_path: Path) -> None:
@@ -344,8 +346,19 @@ def test_no_plan_when_the_sign_condition_never_holds(arm) -> None:
     # Moving joint1 back by 0.01 rad and joint2 on by 0.01 rad (link 2 keeps its orientation):
     # on the grid of ±π at π/180 no intermediate posture meets the sign condition.
     msg = refused(NoPlanError, nonholo.plan, arm, [0.0, 0.0], [-0.01, 0.01],
-                  integrator=RK4(steps=64), verify=False)
+                  integrator=RK4(steps=64), verify=False, refine=False)
     assert "sign condition" in msg and "360" in msg
+
+
+def test_plan_failing_its_own_check_is_refused(arm) -> None:
+    """Between the grid's postures the fast search finds the thin band where the sign condition
+    holds, but there the passive rate is nearly zero: a free rotation of minutes, over which the
+    integrator's error grows past the check. The plan is refused, not returned."""
+    p = nonholo.plan(arm, [0.0, 0.0], [-0.01, 0.01], verify=False)
+    assert p.durations.free > 100.0
+    assert p.verify().final_error > 1e-4  # the check this refusal rests on
+    msg = refused(NoPlanError, nonholo.plan, arm, [0.0, 0.0], [-0.01, 0.01])
+    assert "fails its own check" in msg and "--steps" in msg
 
 
 # ----------------------------------------------------------------------------- output paths

@@ -13,6 +13,7 @@ swings at once: each stage is one batched Pinocchio call (:class:`Eq8`).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,6 +23,7 @@ from scipy.interpolate import PPoly
 
 from .errors import InputError
 from .model import UnderactuatedRobot
+from .profiles import profile_grid
 from .swing import Swing
 
 
@@ -64,8 +66,11 @@ class PassivePath:
         s: (m,) nodes in [0, 1].
         theta: (B, m) θ_p(s), rad.
         dtheta: (B, m) dθ_p/ds, rad.
-        ddtheta: (B, m) d²θ_p/ds² by Eq. 8 at the nodes, rad.
+        ddtheta: (B, m) d²θ_p/ds² by Eq. 8 at the nodes, rad; at a kink of the profile (where
+            f'' jumps) the limit from the right (and at s = 1 from the left).
         evaluations: Eq. 8 evaluations spent (batched stages × B).
+        ddtheta_left: (B, m) the limits from the left (at s = 0 from the right), or None where
+            the profile has no kinks (then equal to ``ddtheta``).
     """
 
     s: np.ndarray
@@ -73,15 +78,29 @@ class PassivePath:
     dtheta: np.ndarray
     ddtheta: np.ndarray
     evaluations: int
+    ddtheta_left: np.ndarray | None = None
+
+    @property
+    def ddtheta_from_left(self) -> np.ndarray:
+        """d²θ_p/ds² at the nodes as limits from the left (``ddtheta`` without kinks)."""
+        return self.ddtheta if self.ddtheta_left is None else self.ddtheta_left
+
+    def rows(self, i: np.ndarray | slice) -> PassivePath:
+        """The swings ``i`` of the batch."""
+        left = None if self.ddtheta_left is None else self.ddtheta_left[i]
+        return PassivePath(s=self.s, theta=self.theta[i], dtheta=self.dtheta[i],
+                           ddtheta=self.ddtheta[i], evaluations=0, ddtheta_left=left)
 
 
-def _quintic_coefficients(x: np.ndarray, y: np.ndarray, dy: np.ndarray, ddy: np.ndarray
-                          ) -> np.ndarray:
-    """Power-basis coefficients (6, ..., m-1), highest first, of the C² piecewise quintic
-    through values and first and second derivatives at ascending nodes ``x`` (last axis)."""
+def _quintic_coefficients(x: np.ndarray, y: np.ndarray, dy: np.ndarray, ddy: np.ndarray,
+                          ddy_left: np.ndarray | None = None) -> np.ndarray:
+    """Power-basis coefficients (6, ..., m-1), highest first, of the piecewise quintic through
+    values and first and second derivatives at ascending nodes ``x`` (last axis); each piece
+    ends on ``ddy_left`` where given (second derivatives that jump at kinks)."""
     h = np.diff(x)
+    ddy_end = ddy if ddy_left is None else ddy_left
     y0, y1, d0, d1, a0, a1 = (y[..., :-1], y[..., 1:], dy[..., :-1], dy[..., 1:],
-                              ddy[..., :-1], ddy[..., 1:])
+                              ddy[..., :-1], ddy_end[..., 1:])
     c2 = 0.5 * a0
     D = y1 - (y0 + d0 * h + c2 * h**2)
     Dd = d1 - (d0 + 2.0 * c2 * h)
@@ -92,17 +111,20 @@ def _quintic_coefficients(x: np.ndarray, y: np.ndarray, dy: np.ndarray, ddy: np.
     return np.stack([c5, c4, c3, c2, d0, y0])
 
 
-def quintic_hermite(x: np.ndarray, y: np.ndarray, dy: np.ndarray, ddy: np.ndarray) -> PPoly:
-    """The C² piecewise quintic through values, first and second derivatives at ascending
-    nodes ``x`` (the interpolant of ``BPoly.from_derivatives``, built vectorised)."""
-    return PPoly(_quintic_coefficients(x, y, dy, ddy), x)
+def quintic_hermite(x: np.ndarray, y: np.ndarray, dy: np.ndarray, ddy: np.ndarray,
+                    ddy_left: np.ndarray | None = None) -> PPoly:
+    """The piecewise quintic through values, first and second derivatives at ascending nodes
+    ``x`` (the interpolant of ``BPoly.from_derivatives``, built vectorised); with
+    ``ddy_left``, second derivatives that jump at the nodes (limits from the left)."""
+    return PPoly(_quintic_coefficients(x, y, dy, ddy, ddy_left), x)
 
 
 def densify(path: PassivePath) -> PassivePath:
     """The s-table with the midpoints of its nodes added (2m - 1 nodes), the passive angle and
     its s-derivatives there from the quintic Hermite interpolant: limits read off a table are
     then checked twice as densely."""
-    c = _quintic_coefficients(path.s, path.theta, path.dtheta, path.ddtheta)  # (6, B, m-1)
+    c = _quintic_coefficients(path.s, path.theta, path.dtheta, path.ddtheta,
+                              path.ddtheta_left)  # (6, B, m-1)
     t = 0.5 * np.diff(path.s)
     powers = t[None, :] ** np.arange(5, -1, -1)[:, None]  # (6, m-1): t^5 .. t^0
     mid = np.einsum("kbi,ki->bi", c, powers)
@@ -116,9 +138,10 @@ def densify(path: PassivePath) -> PassivePath:
         out[..., ::2], out[..., 1::2] = at_nodes, at_mid
         return out
 
+    left = None if path.ddtheta_left is None else weave(path.ddtheta_left, ddmid)
     return PassivePath(s=weave(path.s, path.s[:-1] + t), theta=weave(path.theta, mid),
                        dtheta=weave(path.dtheta, dmid), ddtheta=weave(path.ddtheta, ddmid),
-                       evaluations=0)
+                       evaluations=0, ddtheta_left=left)
 
 
 class Eq8:
@@ -212,6 +235,8 @@ def _as_index(idx: np.ndarray) -> slice | np.ndarray:
     return idx
 
 
+#: How far from a node (in s) the profile is read on one side of it: past any kink there.
+_SIDE = 1e-12
 #: Bytes of precomputed stage buffers per chunk of RK4 steps (see :func:`_rk4_batched`).
 _CHUNK_BYTES = 4 << 20
 
@@ -227,7 +252,7 @@ class SwingJob:
 
 
 def _rk4_batched(robot: UnderactuatedRobot, jobs: list[SwingJob], N: int, threads: int = 1
-                 ) -> tuple[list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]], int]:
+                 ) -> tuple[list[PassivePath], int]:
     """RK4 on Eq. 8 for several batches of swings at once (forward and backward alike), one
     ``rneaInParallel`` call per stage for all of them.
 
@@ -239,11 +264,16 @@ def _rk4_batched(robot: UnderactuatedRobot, jobs: list[SwingJob], N: int, thread
     - m_pp, the passive joint's diagonal of M(θ), is the inertia of the links beyond it about
       its axis: it depends on the joints distal to the passive one only, all active, so it is
       known at every stage beforehand (one batched call per chunk);
-    - Swing A (forward) and Swing B (backward, a negative step) share the stages: both have
-      N steps of 1/N.
+    - Swing A (forward) and Swing B (backward, negative steps) share the stages: each job has
+      N steps.
 
-    Returns, per job, the nodes (ascending), θ_p, dθ_p/ds, d²θ_p/ds² ((B, N+1) each), and the
-    number of batched calls (stages).
+    Each job's nodes come from :func:`~nonholo.profiles.profile_grid`, with a node on every
+    kink of its profile; a step's first stage sees the profile just after its start node and
+    its last stage just before its end node, so a jump of f'' at a node is never straddled.
+    At kink nodes the table keeps both one-sided d²θ_p/ds² (``ddtheta_left``).
+
+    Returns one :class:`PassivePath` per job (nodes ascending) and the number of batched
+    calls (stages).
     """
     r = robot
     n, nq, p = r.n, r.model.nq, r.p
@@ -251,38 +281,48 @@ def _rk4_batched(robot: UnderactuatedRobot, jobs: list[SwingJob], N: int, thread
     circ = bool(r.continuous[p])
     sizes = [j.swing.start.shape[0] for j in jobs]
     B = sum(sizes)
-    s0 = np.concatenate([np.full(b, 1.0 if j.backward else 0.0) for j, b in zip(jobs, sizes)])
-    h = np.concatenate([np.full(b, -1.0 / N if j.backward else 1.0 / N)
-                        for j, b in zip(jobs, sizes)])
-    hh, h6 = 0.5 * h, h / 6.0
+    cut = np.cumsum([0, *sizes])
+    groups = [(slice(int(cut[i]), int(cut[i + 1])), j) for i, j in enumerate(jobs)]
+    # Each job's nodes in the order of integration, as an (N+1, B) array per item.
+    S = np.empty((N + 1, B))
+    kinky = np.zeros(N + 1, dtype=bool)  # nodes that are a kink of some job's profile
+    for sl, job in groups:
+        nodes = profile_grid(job.swing.profile, N)
+        if job.swing.profile.kinks:
+            at = np.isin(nodes, job.swing.profile.kinks)
+            kinky |= at[::-1] if job.backward else at
+        S[:, sl] = (nodes[::-1] if job.backward else nodes)[:, None]
+    H = np.diff(S, axis=0)  # (N, B) steps, negative for backward jobs
+    side = _SIDE * np.sign(H)
     start = np.concatenate([j.swing.start for j in jobs])
     delta = np.concatenate([j.swing.delta for j in jobs])
-    groups = [(slice(sum(sizes[:i]), sum(sizes[:i + 1])), j) for i, j in enumerate(jobs)]
     pool = r._pool(False, threads)
     rnea = pin.rneaInParallel
     tau = np.empty((n, B), order="F")
     t_p = tau[p]
     YT = np.empty((N + 1, 2, B))  # θ_p and dθ_p/ds at the nodes
-    DDTH = np.empty((N + 1, B))
+    D_start = np.empty((N + 1, B))  # d²θ_p/ds² at each node, seen from the step leaving it
+    D_end = np.empty((N + 1, B))  # ... and from the step arriving at it
     Y = np.zeros((2, B))
     Y[0] = np.concatenate([np.broadcast_to(np.asarray(j.theta_rest, float), (b,))
                            for j, b in zip(jobs, sizes)])
     YT[0] = Y
     Ys, tmp, F1, F2, F3, F4 = (np.empty((2, B)) for _ in range(6))
     per_stage = B * (nq + 2 * n) * 8
-    chunk = max(1, min(N, _CHUNK_BYTES // (2 * per_stage)))
+    chunk = max(1, min(N, _CHUNK_BYTES // (3 * per_stage)))
     calls = 0
     for k0 in range(0, N, chunk):
         k1 = min(N, k0 + chunk)
-        K = 2 * (k1 - k0) + 1
-        steps = 2 * k0 + np.arange(K)
+        K = 3 * (k1 - k0)  # per step: just after its start, its middle, just before its end
+        s = np.empty((K, B))
+        s[0::3] = S[k0:k1] + side[k0:k1]
+        s[1::3] = S[k0:k1] + 0.5 * H[k0:k1]
+        s[2::3] = S[k0 + 1:k1 + 1] - side[k0:k1]
         f, df, ddf = (np.empty((K, B)) for _ in range(3))
-        for sl, job in groups:  # each job's profile at its own stages (s ascending or not)
-            s = s0[sl][0] + hh[sl][0] * steps
+        for sl, job in groups:
             prof = job.swing.profile
-            f[:, sl], df[:, sl], ddf[:, sl] = (np.asarray(prof.f(s))[:, None],
-                                                np.asarray(prof.df(s))[:, None],
-                                                np.asarray(prof.ddf(s))[:, None])
+            f[:, sl], df[:, sl], ddf[:, sl] = prof.f(s[:, sl]), prof.df(s[:, sl]), prof.ddf(
+                s[:, sl])
         th = np.zeros((K, B, n))
         th[:, :, r.a] = start[None] + f[:, :, None] * delta[None]
         Q = np.ascontiguousarray(r.configuration(th.reshape(K * B, n)).T).reshape(K, B, nq)
@@ -315,7 +355,8 @@ def _rk4_batched(robot: UnderactuatedRobot, jobs: list[SwingJob], N: int, thread
             np.divide(t_p, m_pp[j], out=F[1])
 
         for k in range(k0, k1):
-            j = 2 * (k - k0)
+            j = 3 * (k - k0)
+            h, hh = H[k], 0.5 * H[k]
             rhs(j, Y, F1)
             np.multiply(F1, hh, out=tmp)
             np.add(Y, tmp, out=Ys)
@@ -330,24 +371,36 @@ def _rk4_batched(robot: UnderactuatedRobot, jobs: list[SwingJob], N: int, thread
             tmp *= 2.0
             tmp += F1
             tmp += F4
-            tmp *= h6
-            DDTH[k] = F1[1]
+            tmp *= h / 6.0
+            D_start[k] = F1[1]
             Y += tmp
             YT[k + 1] = Y
-        calls += 4 * (k1 - k0)
-        if k1 == N:
-            rhs(K - 1, Y, F1)
-            DDTH[N] = F1[1]
-            calls += 1
+            calls += 4
+            if kinky[k + 1] or k + 1 == N:  # the arriving side of a kink (and the end)
+                rhs(j + 2, Y, F1)
+                D_end[k + 1] = F1[1]
+                calls += 1
+            else:
+                D_end[k + 1] = np.nan  # the same as the leaving side, filled below
+    D_start[N] = D_end[N]
+    D_end[0] = D_start[0]
+    same = ~kinky
+    same[0] = same[N] = False
+    D_end[same] = D_start[same]
     out = []
     for sl, job in groups:
-        th, dth, ddth = YT[:, 0, sl].T, YT[:, 1, sl].T, DDTH[:, sl].T
-        nodes = np.arange(N + 1) / N
+        th, dth, ds, de = YT[:, 0, sl].T, YT[:, 1, sl].T, D_start[:, sl].T, D_end[:, sl].T
+        nodes = S[:, sl.start]
+        # Right-hand limits (seen from larger s) and left-hand ones, nodes ascending.
+        right, left = (ds, de) if not job.backward else (de, ds)
         if job.backward:
-            nodes, th, dth, ddth = 1.0 - nodes, th[:, ::-1], dth[:, ::-1], ddth[:, ::-1]
-            nodes = nodes[::-1]
-        out.append((nodes, np.ascontiguousarray(th), np.ascontiguousarray(dth),
-                    np.ascontiguousarray(ddth)))
+            nodes, th, dth, right, left = (nodes[::-1], th[:, ::-1], dth[:, ::-1],
+                                           right[:, ::-1], left[:, ::-1])
+        has_kinks = bool(job.swing.profile.kinks)
+        out.append(PassivePath(
+            s=np.ascontiguousarray(nodes), theta=np.ascontiguousarray(th),
+            dtheta=np.ascontiguousarray(dth), ddtheta=np.ascontiguousarray(right),
+            evaluations=0, ddtheta_left=np.ascontiguousarray(left) if has_kinks else None))
     return out, calls
 
 
@@ -364,9 +417,8 @@ def integrate_swings(robot: UnderactuatedRobot, jobs: list[SwingJob], *,
                                 integrator=integrator, table=table, batched=batched,
                                 threads=threads) for j in jobs]
     tables, calls = _rk4_batched(robot, jobs, int(integrator.steps), threads)
-    return [PassivePath(s=s, theta=th, dtheta=dth, ddtheta=ddth,
-                        evaluations=calls * j.swing.start.shape[0])
-            for (s, th, dth, ddth), j in zip(tables, jobs)]
+    return [dataclasses.replace(t, evaluations=calls * j.swing.start.shape[0])
+            for t, j in zip(tables, jobs)]
 
 
 def _as_batch(swing: Swing) -> Swing:
@@ -417,30 +469,44 @@ def integrate_swing(
     s0, s1 = (1.0, 0.0) if backward else (0.0, 1.0)
     rhs = Eq8(robot, swing, threads) if batched else Eq8Plain(robot, swing)
 
-    if isinstance(integrator, RK4):
+    if isinstance(integrator, RK4):  # the plain loop: the batched kernel's steps and sides
         N = int(integrator.steps)
-        h = (s1 - s0) / N
-        nodes = s0 + h * np.arange(N + 1)
+        nodes = profile_grid(swing.profile, N)
+        S = nodes[::-1] if backward else nodes
+        kinky = np.isin(S, swing.profile.kinks)
+        kinky[0] = kinky[N] = True
         th = np.empty((B, N + 1))
         dth = np.empty((B, N + 1))
         ddth = np.empty((B, N + 1))
+        left = np.empty((B, N + 1))
         th[:, 0], dth[:, 0] = th0, dth0
         y, v = th0, dth0
         for k in range(N):
-            s = nodes[k]
-            a1 = rhs(s, y, v)
+            s, h = S[k], S[k + 1] - S[k]
+            side = _SIDE * np.sign(h)
+            a1 = rhs(s + side, y, v)
             ddth[:, k] = a1
             y2, v2 = y + 0.5 * h * v, v + 0.5 * h * a1
             a2 = rhs(s + 0.5 * h, y2, v2)
             y3, v3 = y + 0.5 * h * v2, v + 0.5 * h * a2
             a3 = rhs(s + 0.5 * h, y3, v3)
             y4, v4 = y + h * v3, v + h * a3
-            a4 = rhs(s + h, y4, v4)
+            a4 = rhs(S[k + 1] - side, y4, v4)
             y = y + h / 6.0 * (v + 2 * v2 + 2 * v3 + v4)
             v = v + h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
             th[:, k + 1], dth[:, k + 1] = y, v
-        ddth[:, N] = rhs(nodes[N], y, v)
-        evaluations = (4 * N + 1) * B
+            if k + 1 == N or kinky[k + 1]:  # the arriving side of a kink (and the end)
+                left[:, k + 1] = rhs(S[k + 1] - side, y, v)
+        ddth[:, N] = left[:, N]
+        left[:, 0] = ddth[:, 0]
+        left[:, ~kinky] = ddth[:, ~kinky]
+        if backward:
+            S, th, dth, ddth, left = S[::-1], th[:, ::-1], dth[:, ::-1], left[:, ::-1], ddth[:, ::-1]
+        kinks = bool(swing.profile.kinks)
+        return PassivePath(s=np.ascontiguousarray(S), theta=np.ascontiguousarray(th),
+                           dtheta=np.ascontiguousarray(dth), ddtheta=np.ascontiguousarray(ddth),
+                           evaluations=(4 * N + int(kinky[1:].sum())) * B,
+                           ddtheta_left=np.ascontiguousarray(left) if kinks else None)
     elif isinstance(integrator, Adaptive):
         calls = 0
 

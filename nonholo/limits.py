@@ -24,8 +24,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import InputError
-from .integrate import PassivePath, densify
+from .integrate import _SIDE, PassivePath, densify
 from .model import UnderactuatedRobot
+from .profiles import Profile
 from .swing import Swing
 
 #: Bounds taken from tables of nodes are tightened by this relative margin, so that the
@@ -44,6 +45,7 @@ class Limits:
         velocity: (n,) peak |θ̇| of every joint, rad/s (or m/s).
         torque: (n-1,) peak |τ| of the active joints, N m (or N); all inf to skip the check.
         lower, upper: (n,) position limits, rad (or m).
+        jerk: (n-1,) peak jerk of the active joints, rad/s³ (or m/s³); None or inf for none.
     """
 
     acceleration: np.ndarray
@@ -51,6 +53,7 @@ class Limits:
     torque: np.ndarray
     lower: np.ndarray
     upper: np.ndarray
+    jerk: np.ndarray | None = None
 
     @property
     def passive_bounded(self) -> bool:  # pragma: no cover - trivial
@@ -83,6 +86,7 @@ def make_limits(
     *,
     torque_limits: object | None = "urdf",
     velocity_limits: object | None = "urdf",
+    jerk_limits: object | None = None,
 ) -> Limits:
     """Collect the limits of a plan.
 
@@ -91,6 +95,8 @@ def make_limits(
         torque_limits: ``"urdf"`` (the URDF efforts; joints without one are not limited),
             None (no torque limit), or a scalar / one value per active joint (N m).
         velocity_limits: ``"urdf"`` (the URDF velocities), None, or one value per joint.
+        jerk_limits: None (none; URDFs carry none), or a scalar / one per active joint
+            (rad/s³).
     """
     na, names = robot.a.size, robot.active_names
     acc = _vector(max_acc, na, "acceleration limit", names, finite=True)
@@ -106,8 +112,27 @@ def make_limits(
         velocity = np.full(robot.n, np.inf)
     else:
         velocity = _vector(velocity_limits, robot.n, "velocity limit", robot.joint_names)
+    jerk = (np.full(na, np.inf) if jerk_limits is None
+            else _vector(jerk_limits, na, "jerk limit", names))
     return Limits(acceleration=acc, velocity=velocity, torque=torque,
-                  lower=robot.lower.copy(), upper=robot.upper.copy())
+                  lower=robot.lower.copy(), upper=robot.upper.copy(), jerk=jerk)
+
+
+def closed_kappa_max(robot: UnderactuatedRobot, limits: Limits, delta: np.ndarray,
+                     profile: Profile) -> np.ndarray:
+    """Largest κ of swings of extent ``delta`` (B, n-1) allowed in closed form (Sec. 5) by the
+    active acceleration (κ² |Δ| peak_ddf), velocity (κ |Δ| peak_df) and jerk
+    (κ³ |Δ| peak_dddf) limits. (B,); inf for a swing that does not move; 0 for a profile of
+    unbounded jerk (bang-bang) under a jerk limit."""
+    d = np.abs(np.atleast_2d(delta))
+    jerk = limits.jerk if limits.jerk is not None else np.full(d.shape[1], np.inf)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k = np.sqrt(limits.acceleration / (d * profile.peak_ddf))
+        k = np.minimum(k, limits.velocity[robot.a] / (d * profile.peak_df))
+        if np.isfinite(jerk).any():
+            kj = np.cbrt(jerk / (d * profile.peak_dddf))
+            k = np.minimum(k, np.where(d > 0, np.nan_to_num(kj, nan=0.0), np.inf))
+    return np.min(k, axis=-1)
 
 
 def check_within(robot: UnderactuatedRobot, limits: Limits, theta: np.ndarray, what: str
@@ -139,11 +164,8 @@ def swing_kappa_max(robot: UnderactuatedRobot, limits: Limits, swing: Swing,
 
     inf for a swing that does not move; 0 where no κ satisfies the torque limit.
     """
-    k = swing.kappa_max(limits.acceleration)
-    d = np.abs(swing.delta)
-    va = limits.velocity[robot.a]
+    k = closed_kappa_max(robot, limits, swing.delta, swing.profile)
     with np.errstate(divide="ignore"):
-        k = np.minimum(k, np.min(va / (d * swing.profile.peak_df), axis=-1))
         vp = limits.velocity[robot.p]
         if np.isfinite(vp):
             k = np.minimum(k, (1 - TABLE_MARGIN) * vp / np.abs(path.dtheta).max(axis=1))
@@ -153,15 +175,23 @@ def swing_kappa_max(robot: UnderactuatedRobot, limits: Limits, swing: Swing,
     # the plan) are bounded on their nodes and the midpoints between them.
     if path.theta.shape[0] > 64 and path.s.size > 64:
         nodes = np.unique(np.append(np.arange(path.s.size)[::4], path.s.size - 1))
+        left = None if path.ddtheta_left is None else path.ddtheta_left[:, nodes]
         path = PassivePath(s=path.s[nodes], theta=path.theta[:, nodes],
                            dtheta=path.dtheta[:, nodes], ddtheta=path.ddtheta[:, nodes],
-                           evaluations=0)
+                           evaluations=0, ddtheta_left=left)
     elif path.theta.shape[0] <= 64:
         path = densify(path)
     s_n, th_p, dth_p, ddth_p = path.s, path.theta, path.dtheta, path.ddtheta
-    B, m = th_p.shape
     prof = swing.profile
     f, df, ddf = prof.f(s_n), prof.df(s_n), prof.ddf(s_n)
+    if path.ddtheta_left is not None:  # kinks: the torque on either side of each node
+        s_l = np.maximum(s_n - _SIDE, 0.0)
+        s_n = np.concatenate([s_n, s_l])
+        th_p, dth_p = np.concatenate([th_p, th_p], 1), np.concatenate([dth_p, dth_p], 1)
+        ddth_p = np.concatenate([ddth_p, path.ddtheta_left], 1)
+        f, df, ddf = (np.concatenate([f, prof.f(s_l)]), np.concatenate([df, prof.df(s_l)]),
+                      np.concatenate([ddf, prof.ddf(s_l)]))
+    B, m = th_p.shape
     th_a = swing.start[:, None, :] + swing.delta[:, None, :] * f[None, :, None]
     th = robot.join(th_a, th_p).reshape(B * m, -1)
     dth = robot.join(swing.delta[:, None, :] * df[None, :, None], dth_p).reshape(B * m, -1)
@@ -213,12 +243,12 @@ def free_kappa_max(robot: UnderactuatedRobot, limits: Limits, mid: np.ndarray,
 
 
 def positions_ok(robot: UnderactuatedRobot, limits: Limits, mid: np.ndarray,
-                 path_a: PassivePath, path_b: PassivePath) -> np.ndarray:
-    """Position limits along both swings: θ_am in the active box (straight lines then stay
-    inside), the passive joint's tables inside its limits. (B,) bool."""
+                 *paths: PassivePath) -> np.ndarray:
+    """Position limits along swings to or from ``mid``: θ_am in the active box (straight
+    lines then stay inside), the passive joint's tables inside its limits. (B,) bool."""
     ok = np.all((mid >= limits.lower[robot.a]) & (mid <= limits.upper[robot.a]), axis=1)
     lo, hi = limits.lower[robot.p], limits.upper[robot.p]
     if np.isfinite(lo) or np.isfinite(hi):
-        for path in (path_a, path_b):
+        for path in paths:
             ok &= (path.theta.min(axis=1) >= lo) & (path.theta.max(axis=1) <= hi)
     return ok

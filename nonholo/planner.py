@@ -30,13 +30,14 @@ from .integrate import RK4, Integrator, PassivePath, SwingJob, integrate_swings,
 from .limits import (
     Limits,
     check_within,
+    closed_kappa_max,
     free_kappa_max,
     make_limits,
     positions_ok,
     swing_kappa_max,
 )
 from .model import UnderactuatedRobot
-from .profiles import CYCLOID, Profile
+from .profiles import CYCLOID, BangBang, Cycloid, Profile, Trapezoid, make_profile
 from .swing import Swing
 
 TWO_PI = 2.0 * np.pi
@@ -137,33 +138,31 @@ def connect(
 _SWING_A_CACHE_SIZE = 4
 
 
-def _both_swings(robot: UnderactuatedRobot, sw_a: Swing, sw_b: Swing, theta_p0: float,
-                 theta_pd: float, integrator: Integrator, table: bool, batched: bool = True,
-                 threads: int = 1) -> tuple[PassivePath, PassivePath]:
-    """Swing A forward from rest at θ_p0 and Swing B backward from rest at θ_pd, for a batch
-    of postures, integrated together (one Pinocchio call per stage for both). Swing A of a
-    large batch is cached: it is the same for every goal of a map."""
-    key = None
-    if sw_a.end.shape[0] >= 32:
-        key = (float(theta_p0), sw_a.start.tobytes(), sw_a.end.tobytes(), repr(integrator),
-               table, repr(sw_a.profile), batched)
+def _swing_jobs(robot: UnderactuatedRobot, jobs: list[SwingJob], integrator: Integrator,
+                table: bool, batched: bool = True, threads: int = 1) -> list[PassivePath]:
+    """Integrate the jobs together (one Pinocchio call per stage for all of them). Swing A of
+    a large batch is cached: it is the same for every goal of a map."""
+    keys: list[tuple[object, ...] | None] = []
+    for j in jobs:
+        sw = j.swing
+        big = not j.backward and sw.end.shape[0] >= 32
+        keys.append((float(np.asarray(j.theta_rest).flat[0]), sw.start.tobytes(),
+                     sw.end.tobytes(), repr(integrator), table, repr(sw.profile), batched)
+                    if big else None)
     cache = robot.swing_a_cache
-    hit = cache.get(key) if key is not None else None
-    job_b = SwingJob(sw_b, np.full(sw_b.end.shape[0], theta_pd), backward=True)
-    if hit is not None:
-        path_a = PassivePath(s=hit.s, theta=hit.theta, dtheta=hit.dtheta, ddtheta=hit.ddtheta,
-                             evaluations=0)
-        (path_b,) = integrate_swings(robot, [job_b], integrator=integrator, table=table,
-                                     batched=batched, threads=threads)
-        return path_a, path_b
-    job_a = SwingJob(sw_a, np.full(sw_a.end.shape[0], theta_p0))
-    path_a, path_b = integrate_swings(robot, [job_a, job_b], integrator=integrator,
-                                      table=table, batched=batched, threads=threads)
-    if key is not None:
-        if len(cache) >= _SWING_A_CACHE_SIZE:
-            cache.pop(next(iter(cache)))
-        cache[key] = path_a
-    return path_a, path_b
+    out: list[PassivePath | None] = [
+        cache[k].rows(slice(None)) if k is not None and k in cache else None for k in keys]
+    todo = [i for i, o in enumerate(out) if o is None]
+    if todo:
+        done = integrate_swings(robot, [jobs[i] for i in todo], integrator=integrator,
+                                table=table, batched=batched, threads=threads)
+        for i, path in zip(todo, done):
+            out[i] = path
+            if keys[i] is not None:
+                if len(cache) >= _SWING_A_CACHE_SIZE:
+                    cache.pop(next(iter(cache)))
+                cache[keys[i]] = path
+    return out  # type: ignore[return-value]
 
 
 def _mask(conn: Connection, keep: np.ndarray) -> Connection:
@@ -197,6 +196,10 @@ class Ends:
     inside: np.ndarray
     path_a: PassivePath
     path_b: PassivePath
+    #: Swing A's own bound (without the free rotation's) and each swing's position check.
+    kappa_a_swing: np.ndarray | None = None
+    inside_a: np.ndarray | None = None
+    inside_b: np.ndarray | None = None
 
 
 @dataclass
@@ -208,7 +211,8 @@ class Problem:
     goal: np.ndarray
     limits: Limits
     integrator: Integrator = field(default_factory=RK4)
-    profile: Profile = field(default=CYCLOID)
+    #: The timing profiles of Swing A and Swing B.
+    profiles: tuple[Profile, Profile] = (CYCLOID, CYCLOID)
     #: A cheaper integrator for ranking candidates (None: always ``integrator``).
     search_integrator: Integrator | None = None
     #: Batched Pinocchio calls (default) or the plain loop (benchmarks).
@@ -227,11 +231,13 @@ class Problem:
     def goal_a(self) -> np.ndarray:
         return self.goal[self.robot.a]
 
-    def swings(self, mid: np.ndarray) -> tuple[Swing, Swing]:
-        """Swing A (start -> mid) and Swing B (mid -> goal) for a batch of postures (B, n-1)."""
+    def swings(self, mid: np.ndarray, profile_a: Profile | None = None,
+               profile_b: Profile | None = None) -> tuple[Swing, Swing]:
+        """Swing A (start -> mid) and Swing B (mid -> goal) for a batch of postures (B, n-1),
+        with the problem's profiles unless others are given."""
         B = mid.shape[0]
-        a = Swing(np.broadcast_to(self.start_a, mid.shape), mid, self.profile)
-        b = Swing(mid, np.broadcast_to(self.goal_a, mid.shape), self.profile)
+        a = Swing(np.broadcast_to(self.start_a, mid.shape), mid, profile_a or self.profiles[0])
+        b = Swing(mid, np.broadcast_to(self.goal_a, mid.shape), profile_b or self.profiles[1])
         assert a.start.shape == (B, mid.shape[1])
         return a, b
 
@@ -245,25 +251,39 @@ class Problem:
         """Integrate both swings of every candidate posture in one batch: the passive joint's
         state where the swings meet and the largest factors the limits allow
         (:mod:`nonholo.limits`). ``coarse`` uses the search integrator."""
-        mid = np.atleast_2d(np.asarray(mid, dtype=float))
+        return self.ends_many([(mid, *self.profiles)], table=table, coarse=coarse)[0]
+
+    def ends_many(self, groups: list[tuple[np.ndarray, Profile, Profile]], *,
+                  table: bool = False, coarse: bool = False) -> list[Ends]:
+        """:meth:`ends` for several batches of postures, each with its own profiles for Swing
+        A and Swing B, all integrated together."""
         integrator = (self.search_integrator if coarse and self.search_integrator is not None
                       else self.integrator)
-        sw_a, sw_b = self.swings(mid)
         r, lim = self.robot, self.limits
         p = r.p
         # velocity, torque and passive-position limits are read off the swings' tables
         need_table = (table or not self.wrap or np.isfinite(lim.velocity[p])
                       or bool(np.isfinite(lim.torque).any()))
-        path_a, path_b = _both_swings(r, sw_a, sw_b, self.start[p], self.goal[p], integrator,
-                                      need_table, self.batched, self.threads)
-        self.evaluations += path_a.evaluations + path_b.evaluations
-        th_a, rate_a = path_a.theta[:, -1], path_a.dtheta[:, -1]
-        th_b, rate_b = path_b.theta[:, 0], path_b.dtheta[:, 0]
-        k_a = np.minimum(swing_kappa_max(r, lim, sw_a, path_a),
-                         free_kappa_max(r, lim, mid, th_a, rate_a, th_b, self.wrap))
-        k_b = swing_kappa_max(r, lim, sw_b, path_b)
-        return Ends(mid, th_a, rate_a, th_b, rate_b, k_a, k_b,
-                    positions_ok(r, lim, mid, path_a, path_b), path_a, path_b)
+        mids = [np.atleast_2d(np.asarray(m, dtype=float)) for m, _, _ in groups]
+        swings = [self.swings(m, pa, pb) for m, (_, pa, pb) in zip(mids, groups)]
+        jobs = []
+        for m, (sw_a, sw_b) in zip(mids, swings):
+            jobs += [SwingJob(sw_a, np.full(m.shape[0], self.start[p])),
+                     SwingJob(sw_b, np.full(m.shape[0], self.goal[p]), backward=True)]
+        paths = _swing_jobs(r, jobs, integrator, need_table, self.batched, self.threads)
+        out = []
+        for i, (m, (sw_a, sw_b)) in enumerate(zip(mids, swings)):
+            path_a, path_b = paths[2 * i], paths[2 * i + 1]
+            self.evaluations += path_a.evaluations + path_b.evaluations
+            th_a, rate_a = path_a.theta[:, -1], path_a.dtheta[:, -1]
+            th_b, rate_b = path_b.theta[:, 0], path_b.dtheta[:, 0]
+            k_sw = swing_kappa_max(r, lim, sw_a, path_a)
+            k_a = np.minimum(k_sw, free_kappa_max(r, lim, m, th_a, rate_a, th_b, self.wrap))
+            k_b = swing_kappa_max(r, lim, sw_b, path_b)
+            in_a, in_b = positions_ok(r, lim, m, path_a), positions_ok(r, lim, m, path_b)
+            out.append(Ends(m, th_a, rate_a, th_b, rate_b, k_a, k_b, in_a & in_b, path_a,
+                            path_b, kappa_a_swing=k_sw, inside_a=in_a, inside_b=in_b))
+        return out
 
     def connect(self, e: Ends, margin: float = 0.0) -> Connection:
         """Eq. 9–11 on the swings' ends, within the position limits; ``margin`` (s) lengthens
@@ -327,12 +347,6 @@ def _take(conn: Connection, i: int) -> Connection:
     return Connection(**{f.name: getattr(conn, f.name)[i:i + 1] for f in fields(conn)})
 
 
-def _rows(path: PassivePath, i: np.ndarray | slice) -> PassivePath:
-    """The swings ``i`` of a batch's s-table."""
-    return PassivePath(s=path.s, theta=path.theta[i], dtheta=path.dtheta[i],
-                       ddtheta=path.ddtheta[i], evaluations=0)
-
-
 def _local_minima(total: np.ndarray) -> np.ndarray:
     """Indices of the finite local minima of a 1-D array, best first."""
     t = np.where(np.isfinite(total), total, np.inf)
@@ -353,50 +367,76 @@ class _Search1D:
     assessed: int
     feasible: int
     grid_total: float  # the best predicted total on the paper's grid (every ``density``-th)
+    profiles: tuple[Profile, Profile] = (CYCLOID, CYCLOID)  # the best one's
 
 
 def _search_1d(problem: Problem, span: float, step: float, node_step: float,
-               density: int, minima: int) -> _Search1D | None:
+               density: int, minima: int,
+               variants: list[tuple[Profile, Profile]] | None = None) -> _Search1D | None:
     """One active joint: the search θ_a0 ± span at ``step`` (the paper's), made cheap.
 
     θ_pA, dθ_pA/ds, θ_pB and dθ_pB/ds are smooth functions of the intermediate posture θ_am
     (the solutions of Eq. 8 depend smoothly on the swing's end), so they are integrated with
     the search integrator at nodes ``node_step`` apart only, and interpolated (cubic splines)
     onto a grid ``density`` times finer than ``step``. The factors' limits other than the
-    acceleration bound (closed form, Sec. 5) are interpolated as ratios to it. Eq. 9–11 on
-    that grid ranks the postures. The ``minima`` best local minima, their neighbours and, next
-    to an edge of the free rotation, points just short of the edge are then integrated again
-    with the plan's integrator, in one batch, and the best of those is the answer. None if no
-    finalist meets the sign condition.
+    closed-form ones (acceleration, velocity and jerk of the active joint, Sec. 5) are
+    interpolated as ratios to them. Eq. 9–11 on that grid ranks the postures. The ``minima``
+    best local minima, their neighbours and, next to an edge of the free rotation, points just
+    short of the edge are then integrated again with the plan's integrator, in one batch, and
+    the best of those is the answer. None if no finalist meets the sign condition.
+
+    ``variants`` (default: the problem's profiles) are (Swing A, Swing B) profile pairs: Swing
+    A of the i-th and Swing B of the j-th are independent, so every pairing (i, j) is ranked
+    from the swings of the variants alone (the profiles' joint optimisation).
     """
     from scipy.interpolate import CubicSpline
 
+    r = problem.robot
+    variants = variants or [problem.profiles]
+    G = len(variants)
     x0 = float(problem.start_a[0])
-    lo, hi = problem.robot.lower[problem.robot.a][0], problem.robot.upper[problem.robot.a][0]
+    lo, hi = r.lower[r.a][0], r.upper[r.a][0]
     a, b = max(-span, lo - x0), min(span, hi - x0)
     m = max(4, int(np.ceil((b - a) / node_step)))
     nodes = np.linspace(a, b, m + 1)
-    e = problem.ends(x0 + nodes[:, None], coarse=True)
-    acc = problem.limits.acceleration
-    # The acceleration bound of Sec. 5 in closed form; the other limits as its ratio.
-    kacc_a = lambda d: np.sqrt(acc[0] / (np.abs(d) * problem.profile.peak_ddf))  # noqa: E731
+    ends = problem.ends_many([(x0 + nodes[:, None], pa, pb) for pa, pb in variants],
+                             coarse=True)
     xg = problem.goal_a[0] - x0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ra = np.where(np.isfinite(kacc_a(nodes)), e.kappa_a_max / kacc_a(nodes), 1.0)
-        rb = np.where(np.isfinite(kacc_a(xg - nodes)), e.kappa_b_max / kacc_a(xg - nodes), 1.0)
-    ra, rb = np.clip(np.nan_to_num(ra, nan=1.0), 0, 1), np.clip(np.nan_to_num(rb, nan=1.0), 0, 1)
+    lim = problem.limits
     k = np.arange(np.ceil(a / step * density), np.floor(b / step * density) + 1)
     k = k[k != 0]
     fine = k * (step / density)
-    spl = CubicSpline(nodes, np.stack([e.theta_pA, e.rate_pA, e.theta_pB, e.rate_pB], axis=1))
-    th_a, rate_a, th_b, rate_b = spl(fine).T
-    with np.errstate(divide="ignore"):
-        k_a = kacc_a(fine) * np.interp(fine, nodes, ra)
-        k_b = kacc_a(xg - fine) * np.interp(fine, nodes, rb)
-    pred = connect(th_a, rate_a, th_b, rate_b, k_a, k_b, wrap=problem.wrap,
-                   min_free=problem.min_free)
-    total = np.where(np.interp(fine, nodes, e.inside.astype(float)) > 1 - 1e-9,
-                     pred.total, np.inf)
+    F = fine.size
+
+    def bound(prof: Profile, d: np.ndarray) -> np.ndarray:  # the closed-form κ bound
+        return closed_kappa_max(r, lim, d[:, None], prof)
+
+    def ratio(k_all: np.ndarray, k_closed: np.ndarray) -> np.ndarray:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            q = np.where(np.isfinite(k_closed) & (k_closed > 0), k_all / k_closed, 1.0)
+        return np.clip(np.nan_to_num(q, nan=1.0), 0.0, 1.0)
+
+    # Every variant's swings on the fine grid: Swing A from row i, Swing B from row j.
+    th_a, rate_a, k_a, in_a = (np.empty((G, F)) for _ in range(4))
+    th_b, rate_b, k_b, in_b = (np.empty((G, F)) for _ in range(4))
+    for g, ((pa, pb), e) in enumerate(zip(variants, ends)):
+        spl = CubicSpline(nodes, np.stack([e.theta_pA, e.rate_pA, e.theta_pB, e.rate_pB], 1))
+        th_a[g], rate_a[g], th_b[g], rate_b[g] = spl(fine).T
+        k_a[g] = bound(pa, fine) * np.interp(fine, nodes,
+                                             ratio(e.kappa_a_swing, bound(pa, nodes)))
+        k_b[g] = bound(pb, xg - fine) * np.interp(fine, nodes,
+                                                  ratio(e.kappa_b_max, bound(pb, xg - nodes)))
+        in_a[g] = np.interp(fine, nodes, e.inside_a.astype(float))
+        in_b[g] = np.interp(fine, nodes, e.inside_b.astype(float))
+    vp = lim.velocity[r.p]
+    if np.isfinite(vp):  # the free rotation's passive velocity limit (its torques: later)
+        with np.errstate(divide="ignore"):
+            k_a = np.minimum(k_a, vp / np.abs(rate_a))
+    # All pairings at once: (G_A, G_B, F).
+    pred = connect(th_a[:, None], rate_a[:, None], th_b[None], rate_b[None], k_a[:, None],
+                   k_b[None], wrap=problem.wrap, min_free=problem.min_free)
+    inside = (in_a[:, None] > 1 - 1e-9) & (in_b[None] > 1 - 1e-9)
+    total = np.where(inside, pred.total, np.inf)
     feasible = int(np.isfinite(total).sum())
     if feasible == 0:
         return None
@@ -404,31 +444,43 @@ def _search_1d(problem: Problem, span: float, step: float, node_step: float,
     # an edge (the free rotation shrinking to min_free, beyond which it waits a turn more or
     # is infeasible), points just short of the edge located on the splines: the optimum is
     # often there.
-    omega = pred.kappa_a * rate_a
+    omega = pred.kappa_a * np.broadcast_to(rate_a[:, None], total.shape)
     with np.errstate(invalid="ignore", divide="ignore"):
-        ahead = np.sign(omega) * (th_b - th_a)
-    picks: list[float] = []
-    for i in _local_minima(total)[:minima]:
-        picks += [fine[j] for j in (i - 1, i, i + 1) if 0 <= j < fine.size]
-        branch = np.floor(ahead[i] / TWO_PI + 1e-12) if problem.wrap else 0.0
+        ahead = np.sign(omega) * (th_b[None] - th_a[:, None])
+    minima_all = [(total[ga, gb, i], ga, gb, i) for ga in range(G) for gb in range(G)
+                  for i in _local_minima(total[ga, gb])[:minima]]
+    picks: dict[tuple[int, int], list[float]] = {}
+    for _, ga, gb, i in sorted(minima_all)[:minima]:
+        row_t, row_w, row_h = total[ga, gb], omega[ga, gb], ahead[ga, gb]
+        pick = picks.setdefault((ga, gb), [])
+        pick += [fine[j] for j in (i - 1, i, i + 1) if 0 <= j < F]
+        branch = np.floor(row_h[i] / TWO_PI + 1e-12) if problem.wrap else 0.0
         for j in (i - 1, i + 1):
-            if not (0 <= j < fine.size) or not np.isfinite(omega[j]) or omega[j] == 0:
+            if not (0 <= j < F) or not np.isfinite(row_w[j]) or row_w[j] == 0:
                 continue
-            e_i = (ahead[i] - TWO_PI * branch) / abs(omega[i]) - problem.min_free
-            e_j = (ahead[j] - TWO_PI * branch) / abs(omega[j]) - problem.min_free
+            e_i = (row_h[i] - TWO_PI * branch) / abs(row_w[i]) - problem.min_free
+            e_j = (row_h[j] - TWO_PI * branch) / abs(row_w[j]) - problem.min_free
             if e_i >= 0 > e_j:
                 edge = fine[i] + e_i / (e_i - e_j) * (fine[j] - fine[i])
                 towards = np.sign(fine[i] - fine[j])
-                picks += [edge + towards * d for d in _EDGE_BACKOFF]
-    fin_x = np.unique(np.asarray(picks))
-    fin = problem.ends(x0 + fin_x[:, None], table=True)
-    conn = problem.connect(fin)
-    best = int(np.argmin(conn.total))
-    if not np.isfinite(conn.total[best]):
+                pick += [edge + towards * d for d in _EDGE_BACKOFF]
+    keys = list(picks)
+    fins = problem.ends_many([(x0 + np.unique(picks[key])[:, None], variants[key[0]][0],
+                               variants[key[1]][1]) for key in keys], table=True)
+    best: tuple[float, int, int] = (np.inf, -1, -1)
+    conns = [problem.connect(f) for f in fins]
+    for gi, c in enumerate(conns):
+        i = int(np.argmin(c.total))
+        if c.total[i] < best[0]:
+            best = (float(c.total[i]), gi, i)
+    if not np.isfinite(best[0]):
         return None
+    _, gi, i = best
     on_grid = np.mod(k, density) == 0
-    return _Search1D(ends=fin, conn=conn, best=best, assessed=fine.size, feasible=feasible,
-                     grid_total=float(np.min(total[on_grid], initial=np.inf)))
+    return _Search1D(ends=fins[gi], conn=conns[gi], best=i, assessed=F * G * G,
+                     feasible=feasible,
+                     grid_total=float(np.min(total[..., on_grid], initial=np.inf)),
+                     profiles=(variants[keys[gi][0]][0], variants[keys[gi][1]][1]))
 
 
 def _refine_1d(problem: Problem, best: np.ndarray, best_total: float, step: float,
@@ -513,6 +565,63 @@ def _polish_scipy(problem: Problem, best: np.ndarray, total: float, step: float,
     return best, total
 
 
+def _profile_pair(profile: Profile | str | tuple[Profile | str, Profile | str]
+                  ) -> tuple[Profile, Profile]:
+    """The (Swing A, Swing B) profiles of a ``profile`` argument: one for both, or a pair."""
+    def one(p: Profile | str) -> Profile:
+        return make_profile(p) if isinstance(p, str) else p
+    if isinstance(profile, tuple):
+        if len(profile) != 2:
+            raise InputError(f"profile: give one profile or a pair (Swing A, Swing B), "
+                             f"got {len(profile)}")
+        return one(profile[0]), one(profile[1])
+    return one(profile), one(profile)
+
+
+def _family_grid(family: type, centre: Profile | None = None, level: int = 0) -> list[Profile]:
+    """Profiles of a family to rank: a coarse grid of its parameters with the cycloid
+    (level 0), or a finer grid around ``centre`` (level 1)."""
+    if family is Cycloid or isinstance(centre, Cycloid) and level == 1:
+        return [CYCLOID]
+    if level == 0:  # the paper's cycloid competes too
+        return [CYCLOID, *_family_grid(family, None, -1)]
+    sig = ((np.linspace(0.2, 0.8, 7) if family is BangBang else np.linspace(0.3, 0.7, 5))
+           if level < 0 else np.clip(centre.sigma + np.linspace(
+               -0.05, 0.05, 5 if family is BangBang else 3), 0.05, 0.95))
+    if family is BangBang:
+        return [BangBang(float(s)) for s in np.unique(sig)]
+    rho = (np.array([0.3, 0.6, 1.0]) if level < 0
+           else np.clip(centre.rho + np.linspace(-0.125, 0.125, 3), 0.05, 1.0))
+    return [Trapezoid(float(s), float(q)) for s in np.unique(sig) for q in np.unique(rho)]
+
+
+def _optimise_profiles_at(problem: Problem, mid: np.ndarray, family: type,
+                          profiles: tuple[Profile, Profile]) -> tuple[Profile, Profile]:
+    """At a fixed intermediate posture, the family's profile pair of least total time: every
+    Swing A of a grid against every Swing B (integrated once each, in one batch), twice (a
+    coarse grid, then a finer one around the best); never worse than ``profiles``."""
+    best = profiles
+    for level in (0, 1):
+        grid_a = _family_grid(family, best[0], level) + [best[0]]
+        grid_b = _family_grid(family, best[1], level) + [best[1]]
+        G = max(len(grid_a), len(grid_b))
+        grid_a += [grid_a[-1]] * (G - len(grid_a))
+        grid_b += [grid_b[-1]] * (G - len(grid_b))
+        ends = problem.ends_many([(mid[None], pa, pb) for pa, pb in zip(grid_a, grid_b)],
+                                 coarse=True)
+        col = lambda name: np.array([getattr(e, name)[0] for e in ends])  # noqa: E731
+        conn = connect(col("theta_pA")[:, None], col("rate_pA")[:, None],
+                       col("theta_pB")[None], col("rate_pB")[None],
+                       col("kappa_a_swing")[:, None], col("kappa_b_max")[None],
+                       wrap=problem.wrap, min_free=problem.min_free + COARSE_MARGIN)
+        ok = col("inside_a")[:, None] & col("inside_b")[None]
+        total = np.where(ok, conn.total, np.inf)
+        i, j = np.unravel_index(int(np.argmin(total)), total.shape)
+        if np.isfinite(total[i, j]):
+            best = (grid_a[i], grid_b[j])
+    return best
+
+
 def plan(
     robot: UnderactuatedRobot,
     start: Any,
@@ -533,6 +642,9 @@ def plan(
     batched: bool = True,
     min_free: float = 0.0,
     threads: int = 1,
+    profile: Profile | str | tuple[Profile | str, Profile | str] = CYCLOID,
+    optimize_profiles: bool = False,
+    max_jerk: Any = None,
     verify: bool = True,
 ) -> Plan:
     """Plan a rest-to-rest positioning from ``start`` to ``goal`` (Sec. 3).
@@ -572,6 +684,13 @@ def plan(
         threads: Threads of each batched Pinocchio call (``rneaInParallel``). 1 by default:
             on 2 cores a second thread gains little for the small batches of the fast
             search, and a map already runs one process per core (benchmarks/bench_map.py).
+        profile: The swings' timing (:mod:`nonholo.profiles`): a profile or a family name
+            (``"cycloid"``, the paper's, default; ``"bangbang"``; ``"trapezoid"``) for both
+            swings, or a pair (Swing A, Swing B).
+        optimize_profiles: Optimise the total time over θ_am and each swing's profile
+            parameters (end of Sec. 3.2), within the family of ``profile``; for the cycloid,
+            which has none, the bang-bang family (the trapezoidal one under ``max_jerk``).
+        max_jerk: Peak jerk of the active joints, rad/s³ (scalar or (n-1,)); default none.
         verify: Compute the plan's checks (passive torque residual, independent simulation).
 
     Raises:
@@ -582,7 +701,16 @@ def plan(
     if np.array_equal(start, goal):
         raise InputError("start equals goal: the arm is already there, nothing to plan")
     limits = make_limits(robot, max_acc, torque_limits=torque_limits,
-                         velocity_limits=velocity_limits)
+                         velocity_limits=velocity_limits, jerk_limits=max_jerk)
+    profiles = _profile_pair(profile)
+    family = type(profiles[0])
+    if optimize_profiles:
+        if family is Cycloid:
+            family = Trapezoid if max_jerk is not None else BangBang
+            profiles = (family(), family())
+        elif type(profiles[1]) is not family:
+            raise InputError("optimize_profiles needs one family for both swings, got "
+                             f"{profiles[0].name} and {profiles[1].name}")
     check_within(robot, limits, start, "start")
     check_within(robot, limits, goal, "goal")
     integrator = integrator if integrator is not None else RK4(DEFAULT_STEPS)
@@ -595,12 +723,25 @@ def plan(
     coarse = coarse_integrator is not None
     if not (np.isfinite(min_free) and min_free >= 0):
         raise InputError(f"min_free must be a non-negative time in s, got {min_free}")
-    problem = Problem(robot, start, goal, limits, integrator,
+    problem = Problem(robot, start, goal, limits, integrator, profiles=profiles,
                       search_integrator=coarse_integrator, batched=batched,
                       min_free=float(min_free), threads=int(threads))
     na = robot.a.size
     if na == 1 and refine:
-        found = _search_1d(problem, span, step, _NODE_STEP, _DENSITY, minima=2)
+        if optimize_profiles:
+            found = _search_1d(problem, span, step, _NODE_STEP, _DENSITY // 4, minima=2,
+                               variants=list(zip(_family_grid(family), _family_grid(family))))
+            if found is not None:
+                ga, gb = (_family_grid(family, c, 1) for c in found.profiles)
+                G = max(len(ga), len(gb))
+                ga, gb = ga + [ga[-1]] * (G - len(ga)), gb + [gb[-1]] * (G - len(gb))
+                finer = _search_1d(problem, span, step, _NODE_STEP, _DENSITY, minima=2,
+                                   variants=list(zip(ga, gb)))
+                if finer is not None and finer.conn.total[finer.best] <= found.conn.total[
+                        found.best]:
+                    found = finer
+        else:
+            found = _search_1d(problem, span, step, _NODE_STEP, _DENSITY, minima=2)
         if found is not None:
             i = found.best
             conn = _take(found.conn, i)
@@ -613,8 +754,9 @@ def plan(
                                   refined_total=float(conn.total[0]),
                                   evaluations=problem.evaluations)
             result = Plan._build(problem, found.ends.mid[i], conn,
-                                 _rows(found.ends.path_a, slice(i, i + 1)),
-                                 _rows(found.ends.path_b, slice(i, i + 1)), report)
+                                 found.ends.path_a.rows(slice(i, i + 1)),
+                                 found.ends.path_b.rows(slice(i, i + 1)), report,
+                                 found.profiles)
             return _finish(result, verify)
         # Nothing found by the cheap search (rare): the exhaustive one decides.
         problem.search_integrator, coarse, refine = None, False, False
@@ -655,13 +797,31 @@ def plan(
                     f"the candidates of the search ({method}) fail the sign condition when "
                     "integrated accurately; try a finer --steps or another goal"
                 )
+            mid, conn = fin[j], _take(fin_conn, j)
+            path_a, path_b = e.path_a.rows(slice(j, j + 1)), e.path_b.rows(slice(j, j + 1))
+            chosen = problem.profiles
+            if optimize_profiles:
+                # The profiles' parameters (and the cycloid) ranked at the posture found and
+                # at the cycloid's own optimum, which may lie elsewhere.
+                base = plan(robot, start, goal, max_acc=max_acc, torque_limits=torque_limits,
+                            velocity_limits=velocity_limits, integrator=integrator,
+                            span=span, step=step, candidates=candidates, seed=seed,
+                            starts=starts, search_steps=search_steps, finalists=finalists,
+                            batched=batched, min_free=min_free, threads=threads,
+                            max_jerk=max_jerk, verify=False)
+                for at in (mid, base.intermediate):
+                    pa, pb = _optimise_profiles_at(problem, at, family, problem.profiles)
+                    (e2,) = problem.ends_many([(at[None], pa, pb)], table=True)
+                    c2 = problem.connect(e2)
+                    if c2.total[0] < conn.total[0]:
+                        mid, conn, path_a, path_b, chosen = (at, c2, e2.path_a, e2.path_b,
+                                                             (pa, pb))
+                method += f", then {family.__name__} profiles ranked at the best postures"
             report = SearchReport(method=method, candidates=len(cands), feasible=feasible,
                                   best_grid_total=float(np.min(fin_conn.total[1:])),
-                                  refined_total=float(fin_conn.total[j]),
+                                  refined_total=float(conn.total[0]),
                                   evaluations=problem.evaluations)
-            result = Plan._build(problem, fin[j], _take(fin_conn, j),
-                                 _rows(e.path_a, slice(j, j + 1)),
-                                 _rows(e.path_b, slice(j, j + 1)), report)
+            result = Plan._build(problem, mid, conn, path_a, path_b, report, chosen)
             return _finish(result, verify)
     conn, path_a, path_b = problem.evaluate(best[None], table=True)
     report = SearchReport(method=method, candidates=len(cands), feasible=feasible,
@@ -698,7 +858,8 @@ def _finish(result: Plan, verify: bool) -> Plan:
 def _spline(path: PassivePath) -> PPoly:
     """Quintic Hermite interpolant of θ_p(s) through θ_p, dθ_p/ds, d²θ_p/ds² at the nodes
     (the first swing of the table), as a piecewise polynomial built in closed form."""
-    return quintic_hermite(path.s, path.theta[0], path.dtheta[0], path.ddtheta[0])
+    return quintic_hermite(path.s, path.theta[0], path.dtheta[0], path.ddtheta[0],
+                           path.ddtheta_from_left[0])
 
 
 @dataclass(frozen=True)
@@ -779,21 +940,33 @@ class Plan:
 
     @classmethod
     def _build(cls, problem: Problem, mid: np.ndarray, conn: Connection, path_a: PassivePath,
-               path_b: PassivePath, report: SearchReport) -> Plan:
+               path_b: PassivePath, report: SearchReport,
+               profiles: tuple[Profile, Profile] | None = None) -> Plan:
         if not bool(conn.ok[0]):  # pragma: no cover - the search only returns feasible ones
             raise NoPlanError("the refined intermediate posture does not meet the sign condition")
-        sw_a, sw_b = problem.swings(mid[None])
+        pa, pb = profiles or problem.profiles
+        sw_a, sw_b = problem.swings(mid[None], pa, pb)
         return cls(
             robot=problem.robot, start=problem.start, goal=problem.goal, intermediate=mid.copy(),
             kappa_a=float(conn.kappa_a[0]), kappa_b=float(conn.kappa_b[0]),
             durations=Durations(float(conn.swing_a[0]), float(conn.free[0]),
                                 float(conn.swing_b[0])),
             passive_rate=float(conn.kappa_a[0] * conn.rate_pA[0]), turns=int(conn.turns[0]),
-            swing_a=Swing(sw_a.start[0], sw_a.end[0], problem.profile),
-            swing_b=Swing(sw_b.start[0], sw_b.end[0], problem.profile),
+            swing_a=Swing(sw_a.start[0], sw_a.end[0], pa),
+            swing_b=Swing(sw_b.start[0], sw_b.end[0], pb),
             path_a=path_a, path_b=path_b, limits=problem.limits,
             integrator=problem.integrator, search=report,
         )
+
+    def breaks(self) -> list[float]:
+        """Times (s) where the plan's torques may jump: the phases' ends and the kinks of the
+        swings' profiles (each at s/κ into its swing), ascending, from 0 to the total."""
+        d = self.durations
+        t2 = d.swing_a + d.free
+        pts = [0.0, d.swing_a, t2, d.total]
+        pts += [s / self.kappa_a for s in self.swing_a.profile.kinks]
+        pts += [t2 + s / self.kappa_b for s in self.swing_b.profile.kinks]
+        return sorted(pts)
 
     @property
     def goal_unwrapped(self) -> np.ndarray:

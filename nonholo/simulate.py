@@ -29,18 +29,20 @@ if TYPE_CHECKING:
 
 
 def torque_splines(plan: Plan, torque_rate: float = 4000.0) -> list[CubicSpline]:
-    """The plan's applied torques (τ_p = 0) as one cubic spline per phase, in time (s -> N m)."""
-    d = plan.durations
-    bounds = [0.0, d.swing_a, d.swing_a + d.free, d.total]
+    """The plan's applied torques (τ_p = 0) as one cubic spline per piece between the plan's
+    breaks (:meth:`~nonholo.planner.Plan.breaks`: phases, and the profiles' kinks, where the
+    torque may jump), in time (s -> N m)."""
+    bounds = plan.breaks()
     out = []
     for lo, hi in zip(bounds[:-1], bounds[1:]):
         m = max(int(np.ceil((hi - lo) * torque_rate)), 4) + 1
         t = np.linspace(lo, hi, m)
         smp = plan.sample(t)
-        # At a phase boundary, sample the side of the phase itself (left limit at its end).
+        # At a break, sample the side of the piece itself (the right limit at its start, the
+        # left limit at its end): the torque may jump there.
         if hi > lo:
-            smp_end = plan.sample(np.array([np.nextafter(hi, lo)]))
-            smp.tau[-1] = smp_end.tau[0]
+            inner = plan.sample(np.array([lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo)]))
+            smp.tau[0], smp.tau[-1] = inner.tau[0], inner.tau[1]
         tau = smp.tau
         tau[:, plan.robot.p] = 0.0
         out.append(CubicSpline(t, tau, axis=0) if hi > lo else None)
@@ -60,10 +62,10 @@ def simulate_open_loop(
 
     splines = torque_splines(plan, torque_rate)
     d = plan.durations
-    bounds = [0.0, d.swing_a, d.swing_a + d.free, d.total]
+    bounds = plan.breaks()
 
     def applied(t: float) -> np.ndarray:
-        k = min(max(int(np.searchsorted(bounds, t, side="right")) - 1, 0), 2)
+        k = min(max(int(np.searchsorted(bounds, t, side="right")) - 1, 0), len(splines) - 1)
         while splines[k] is None:
             k -= 1 if k > 0 else -1
         return splines[k](t)

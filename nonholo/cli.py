@@ -34,6 +34,7 @@ from .errors import InputError, NonholoError
 from .integrate import RK4, Adaptive
 from .output import check_output_path, write_samples
 from .planner import DEFAULT_STEPS, PAPER_MAX_ACC, Plan, plan
+from .profiles import Profile, make_profile
 from .robots import DEFAULT_ROBOT, bundled_robots, load
 
 #: The paper's example (Sec. 5, Fig. 5): start, goal and the printed results.
@@ -102,6 +103,18 @@ def _plan_args(p: argparse.ArgumentParser) -> None:
                         "reference)")
     p.add_argument("--no-refine", action="store_true", help="the same as --search grid")
     p.add_argument("--seed", type=int, default=0, help="seed of the Sobol search (n-DOF)")
+    p.add_argument("--profile", choices=("cycloid", "bangbang", "trapezoid"), default=None,
+                   help="swing timing: cycloid (default, the paper's), bangbang (switch at "
+                        "--sigma), trapezoid (trapezoidal acceleration, --sigma, --rho)")
+    p.add_argument("--sigma", type=float, default=0.5,
+                   help="switch point of the bang-bang / trapezoid profile, in (0, 1)")
+    p.add_argument("--rho", type=float, default=0.5,
+                   help="share of each acceleration phase the trapezoid's ramps take, (0, 1]")
+    p.add_argument("--jerk", type=float, nargs="+", default=None, metavar="J",
+                   help="peak jerk of the active joints, rad/s^3 (default none)")
+    p.add_argument("--optimize-profiles", action="store_true",
+                   help="optimise each swing's profile parameters with the posture (bang-bang, "
+                        "or trapezoid under --jerk, unless --profile names the family)")
     p.add_argument("--min-free", type=float, default=0.0, metavar="S",
                    help="shortest free rotation, s (default 0); a margin such as 0.05 keeps "
                         "the feedback from missing the passage through theta_pB under errors")
@@ -238,6 +251,16 @@ def _limit_arg(values: list[str], flag: str) -> Any:
                          ) from None
 
 
+def _profile(args: argparse.Namespace) -> Profile:
+    """The --profile, --sigma and --rho arguments as a profile (checked)."""
+    name = args.profile or "cycloid"
+    if name == "bangbang":
+        return make_profile(name, sigma=args.sigma)
+    if name == "trapezoid":
+        return make_profile(name, sigma=args.sigma, rho=args.rho)
+    return make_profile(name)
+
+
 def _integrator(args: argparse.Namespace) -> RK4 | Adaptive:
     if args.integrator == "rk4":
         if args.steps < 1:
@@ -252,6 +275,11 @@ def _fmt(x: float, unit: str = "") -> str:
     return f"{x:.4f}{unit}"
 
 
+def _describe(profile: Profile) -> str:
+    params = ", ".join(f"{k} {v:.3f}" for k, v in profile.params.items())
+    return f"{profile.name} ({params})" if params else profile.name
+
+
 def _table(result: Plan, elapsed: float) -> str:
     r, d = result.robot, result.durations
     lines = [
@@ -263,6 +291,8 @@ def _table(result: Plan, elapsed: float) -> str:
         f"{result.passive_rate:.4f} rad/s)",
         f"  swing B               {_fmt(d.swing_b, ' s')}   (kappa_B {result.kappa_b:.4f})",
         f"  total                 {_fmt(d.total, ' s')}",
+        f"  profiles              A {_describe(result.swing_a.profile)}, "
+        f"B {_describe(result.swing_b.profile)}",
         f"  search                {result.search.method}: {result.search.candidates} candidates,"
         f" {result.search.feasible} met the sign condition; planned in {elapsed:.2f} s",
     ]
@@ -284,6 +314,8 @@ def _load_and_plan(args: argparse.Namespace, *, verify: bool) -> tuple[Plan, flo
     t0 = time.perf_counter()
     result = plan(robot, args.start, args.goal, max_acc=args.max_acc, torque_limits=torque,
                   velocity_limits=velocity, integrator=_integrator(args),
+                  profile=_profile(args), optimize_profiles=args.optimize_profiles,
+                  max_jerk=args.jerk,
                   refine=not (args.no_refine or args.search == "grid"), seed=args.seed,
                   min_free=args.min_free,
                   verify=verify)

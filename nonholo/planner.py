@@ -704,6 +704,11 @@ def plan(
                          velocity_limits=velocity_limits, jerk_limits=max_jerk)
     profiles = _profile_pair(profile)
     family = type(profiles[0])
+    if max_jerk is not None and not optimize_profiles:
+        for pr in profiles:
+            if not np.isfinite(pr.peak_dddf):
+                raise InputError(f"the {pr.name} profile's jerk is unbounded, so no plan meets "
+                                 "a jerk limit: use the trapezoid profile (--profile trapezoid)")
     if optimize_profiles:
         if family is Cycloid:
             family = Trapezoid if max_jerk is not None else BangBang
@@ -1071,6 +1076,8 @@ class Plan:
             "kappa": {"a": self.kappa_a, "b": self.kappa_b},
             "passive_rate": self.passive_rate,
             "turns": self.turns,
+            "profiles": {k: {"name": sw.profile.name, **sw.profile.params}
+                         for k, sw in (("a", self.swing_a), ("b", self.swing_b))},
             "search": {"method": self.search.method, "candidates": self.search.candidates,
                        "feasible": self.search.feasible,
                        "best_grid_total": self.search.best_grid_total,

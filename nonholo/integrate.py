@@ -292,7 +292,13 @@ def _rk4_batched(robot: UnderactuatedRobot, jobs: list[SwingJob], N: int, thread
             at = np.isin(nodes, job.swing.profile.kinks)
             kinky |= at[::-1] if job.backward else at
         S[:, sl] = (nodes[::-1] if job.backward else nodes)[:, None]
+    any_kinks = bool(kinky.any())
+    kinky[N] = True  # the last node too: only its arriving side exists
+    m_pp_const = None
+    if len(r.model.subtrees[p + 1]) == 1:  # the passive joint ends the chain: m_pp constant
+        m_pp_const = -float(r.mass_matrix(np.zeros(n))[p, p])
     H = np.diff(S, axis=0)  # (N, B) steps, negative for backward jobs
+    HH, H6 = 0.5 * H, H / 6.0
     side = _SIDE * np.sign(H)
     start = np.concatenate([j.swing.start for j in jobs])
     delta = np.concatenate([j.swing.delta for j in jobs])
@@ -313,11 +319,18 @@ def _rk4_batched(robot: UnderactuatedRobot, jobs: list[SwingJob], N: int, thread
     calls = 0
     for k0 in range(0, N, chunk):
         k1 = min(N, k0 + chunk)
-        K = 3 * (k1 - k0)  # per step: just after its start, its middle, just before its end
-        s = np.empty((K, B))
-        s[0::3] = S[k0:k1] + side[k0:k1]
-        s[1::3] = S[k0:k1] + 0.5 * H[k0:k1]
-        s[2::3] = S[k0 + 1:k1 + 1] - side[k0:k1]
+        steps = k1 - k0
+        if any_kinks:  # per step: just after its start, its middle, just before its end
+            K, per = 3 * steps, 3
+            s = np.empty((K, B))
+            s[0::3] = S[k0:k1] + side[k0:k1]
+            s[1::3] = S[k0:k1] + 0.5 * H[k0:k1]
+            s[2::3] = S[k0 + 1:k1 + 1] - side[k0:k1]
+        else:  # smooth profiles: a step's end is the next one's start
+            K, per = 2 * steps + 1, 2
+            s = np.empty((K, B))
+            s[0::2] = S[k0:k1 + 1]
+            s[1::2] = S[k0:k1] + 0.5 * H[k0:k1]
         f, df, ddf = (np.empty((K, B)) for _ in range(3))
         for sl, job in groups:
             prof = job.swing.profile
@@ -329,12 +342,17 @@ def _rk4_batched(robot: UnderactuatedRobot, jobs: list[SwingJob], N: int, thread
         V = np.zeros((K, B, n))
         V[:, :, r.a] = df[:, :, None] * delta[None]
         A = np.zeros((K, B, n))
-        # m_pp at every stage (θ_p = 0 in Q: m_pp does not depend on it): M e_p, v = 0.
-        E = np.zeros((n, K * B), order="F")
-        E[p] = 1.0
-        M_p = np.empty((n, K * B), order="F")
-        rnea(threads, pool, np.asfortranarray(Q.reshape(K * B, nq).T), np.zeros_like(E), E, M_p)
-        m_pp = -M_p[p].reshape(K, B)  # negated: Eq. 8 is −τ_p / m_pp
+        # m_pp at every stage (θ_p = 0 in Q: m_pp does not depend on it): M e_p, v = 0;
+        # a constant when no joint lies beyond the passive one.
+        if m_pp_const is not None:
+            m_pp = np.broadcast_to(m_pp_const, (K, B))
+        else:
+            E = np.zeros((n, K * B), order="F")
+            E[p] = 1.0
+            M_p = np.empty((n, K * B), order="F")
+            rnea(threads, pool, np.asfortranarray(Q.reshape(K * B, nq).T), np.zeros_like(E),
+                 E, M_p)
+            m_pp = -M_p[p].reshape(K, B)  # negated: Eq. 8 is −τ_p / m_pp
         A[:, :, r.a] = ddf[:, :, None] * delta[None]
         # Per stage: Fortran-ordered (nq, B) views and the passive rows a stage writes.
         Qt, Vt, At = [Q[j].T for j in range(K)], [V[j].T for j in range(K)], [A[j].T for j in range(K)]
@@ -355,8 +373,8 @@ def _rk4_batched(robot: UnderactuatedRobot, jobs: list[SwingJob], N: int, thread
             np.divide(t_p, m_pp[j], out=F[1])
 
         for k in range(k0, k1):
-            j = 3 * (k - k0)
-            h, hh = H[k], 0.5 * H[k]
+            j = per * (k - k0)
+            h, hh, h6 = H[k], HH[k], H6[k]
             rhs(j, Y, F1)
             np.multiply(F1, hh, out=tmp)
             np.add(Y, tmp, out=Ys)
@@ -371,17 +389,15 @@ def _rk4_batched(robot: UnderactuatedRobot, jobs: list[SwingJob], N: int, thread
             tmp *= 2.0
             tmp += F1
             tmp += F4
-            tmp *= h / 6.0
+            tmp *= h6
             D_start[k] = F1[1]
             Y += tmp
             YT[k + 1] = Y
-            calls += 4
-            if kinky[k + 1] or k + 1 == N:  # the arriving side of a kink (and the end)
+            if kinky[k + 1]:  # the arriving side of a kink (and the end)
                 rhs(j + 2, Y, F1)
                 D_end[k + 1] = F1[1]
                 calls += 1
-            else:
-                D_end[k + 1] = np.nan  # the same as the leaving side, filled below
+        calls += 4 * (k1 - k0)
     D_start[N] = D_end[N]
     D_end[0] = D_start[0]
     same = ~kinky
@@ -483,7 +499,7 @@ def integrate_swing(
         y, v = th0, dth0
         for k in range(N):
             s, h = S[k], S[k + 1] - S[k]
-            side = _SIDE * np.sign(h)
+            side = _SIDE * np.sign(h) if swing.profile.kinks else 0.0
             a1 = rhs(s + side, y, v)
             ddth[:, k] = a1
             y2, v2 = y + 0.5 * h * v, v + 0.5 * h * a1

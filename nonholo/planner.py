@@ -453,7 +453,8 @@ def _search_1d(problem: Problem, span: float, step: float, node_step: float,
     for _, ga, gb, i in sorted(minima_all)[:minima]:
         row_t, row_w, row_h = total[ga, gb], omega[ga, gb], ahead[ga, gb]
         pick = picks.setdefault((ga, gb), [])
-        pick += [fine[j] for j in (i - 1, i, i + 1) if 0 <= j < F]
+        pick.append(fine[i])
+        at_edge = False
         branch = np.floor(row_h[i] / TWO_PI + 1e-12) if problem.wrap else 0.0
         for j in (i - 1, i + 1):
             if not (0 <= j < F) or not np.isfinite(row_w[j]) or row_w[j] == 0:
@@ -464,6 +465,9 @@ def _search_1d(problem: Problem, span: float, step: float, node_step: float,
                 edge = fine[i] + e_i / (e_i - e_j) * (fine[j] - fine[i])
                 towards = np.sign(fine[i] - fine[j])
                 pick += [edge + towards * d for d in _EDGE_BACKOFF]
+                at_edge = True
+        if not at_edge:  # a smooth minimum: its neighbours bracket it
+            pick += [fine[j] for j in (i - 1, i + 1) if 0 <= j < F]
     keys = list(picks)
     fins = problem.ends_many([(x0 + np.unique(picks[key])[:, None], variants[key[0]][0],
                                variants[key[1]][1]) for key in keys], table=True)

@@ -506,7 +506,7 @@ def _refine_1d(problem: Problem, best: np.ndarray, best_total: float, step: floa
 
 def _refine_nd(problem: Problem, starts: np.ndarray, start_totals: np.ndarray, step: float,
                iterations: int = 30, min_step: float = 1e-3, seed: int = 0,
-               coarse: bool = False, scales: tuple[float, ...] = (1.0, 1.0 / 3.0, 1.0 / 9.0),
+               coarse: bool = False, scales: tuple[float, ...] = (1.0, 0.25),
                random_dirs: int | None = None) -> tuple[np.ndarray, float]:
     """Batched multi-start, multi-scale pattern search for several active joints.
 

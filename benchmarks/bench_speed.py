@@ -32,6 +32,7 @@ import nonholo
 from nonholo.cli import PAPER_GOAL, PAPER_START
 from nonholo.maps import RobotSpec, feasibility_map, parse_axis
 
+PLAIN_MAP = False
 UR5 = dict(robot="ur5", passive="elbow_joint", gravity=False)
 UR5_START, UR5_GOAL = [0.0] * 6, [0.4, -0.3, 1.0, 0.2, -0.2, 0.1]
 
@@ -67,15 +68,15 @@ def main() -> None:
     ap.add_argument("--skip-map", action="store_true")
     ap.add_argument("--plain-map", action="store_true", help="also the map as a plain loop")
     args = ap.parse_args()
+    global PLAIN_MAP
+    PLAIN_MAP = args.plain_map
     R = args.repeat
     arm = nonholo.load("planar_2r", passive="joint2")
     nonholo.plan(arm, PAPER_START, PAPER_GOAL, verify=False)  # warm-up: pools, imports
 
     side_by_side("Fig. 5 plan, default (fast) search", arm, PAPER_START, PAPER_GOAL, R, 1,
                  0.05)
-    t_2, _ = median_time(cold(arm, PAPER_START, PAPER_GOAL, threads=2), R)
     t_1, p = median_time(cold(arm, PAPER_START, PAPER_GOAL), R)
-    print(f"  threads: 1 per call {t_1:.4f} s, 2 per call {t_2:.4f} s (ratio {t_1 / t_2:.2f})")
     t_v, _ = median_time(p.verify, 3)
     print(f"  self-check (independent simulation + residual) {t_v:.4f} s")
     side_by_side("Fig. 5 goal, the paper's exhaustive search (--search grid, 360 candidates)",
@@ -84,18 +85,27 @@ def main() -> None:
     nonholo.plan(ur5, UR5_START, UR5_GOAL, verify=False)
     side_by_side("UR5 plan (elbow passive, gravity off), default search", ur5, UR5_START,
                  UR5_GOAL, max(3, R // 3), 1, 1.0)
-    if args.skip_map:
-        return
+    if not args.skip_map:
+        maps()
+    # Threads last: once OpenMP has run 2 threads, its waiting threads slow this process down.
+    t_2, _ = median_time(cold(arm, PAPER_START, PAPER_GOAL, threads=2), R)
+    print(f"Fig. 5 plan, threads per batched call: 1 {t_1:.4f} s, 2 {t_2:.4f} s "
+          f"(ratio {t_1 / t_2:.2f})")
+    if not args.skip_map:
+        maps(threads=True)
 
+
+def maps(threads: bool = False) -> None:
     spec = RobotSpec(robot="planar_2r", passive="joint2")
     axes = dict([parse_axis("joint1=0:pi:pi/12"), parse_axis("joint2=-pi:pi:pi/12")])
     runs: list[tuple[str, dict[str, Any]]] = [
         ("2 processes (default)", dict(workers=2)),
-        ("1 process, 2 threads per batched call", dict(workers=1, threads=2)),
         ("a pool of 2 threads", dict(executor="threads")),
         ("1 process", dict(workers=1)),
     ]
-    if args.plain_map:
+    if threads:
+        runs = [("1 process, 2 threads per batched call", dict(workers=1, threads=2))]
+    elif PLAIN_MAP:
         runs.append(("2 processes, plain loop", dict(workers=2, batched=False)))
     print("Fig. 4 map (324 goals), default search:")
     ref = None
@@ -110,8 +120,8 @@ def main() -> None:
         ref = ref if ref is not None else fmap.points
         agree = all(a.found == b.found and (not a.found or abs(a.total - b.total) < 1e-9)
                     for a, b in zip(ref, fmap.points, strict=True))
-        aim = f"   target <= 10 s: {'met' if dt <= 10.0 else 'MISSED'}" if kw.get(
-            "workers") == 2 and kw.get("batched", True) else ""
+        aim = (f"   target <= 10 s: {'met' if dt <= 10.0 else 'MISSED'}"
+               if name.endswith("(default)") else "")
         print(f"  {name:<40}{dt:7.2f} s  {len(found)} planned, "
               f"{sum(q.total <= 10 for q in found)} within 10 s, same map: {agree}{aim}")
 

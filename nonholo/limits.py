@@ -165,11 +165,8 @@ def swing_kappa_max(robot: UnderactuatedRobot, limits: Limits, swing: Swing,
     inf for a swing that does not move; 0 where no κ satisfies the torque limit.
     """
     k = closed_kappa_max(robot, limits, swing.delta, swing.profile)
-    with np.errstate(divide="ignore"):
-        vp = limits.velocity[robot.p]
-        if np.isfinite(vp):
-            k = np.minimum(k, (1 - TABLE_MARGIN) * vp / np.abs(path.dtheta).max(axis=1))
-    if np.all(np.isinf(limits.torque)):
+    vp = limits.velocity[robot.p]
+    if np.all(np.isinf(limits.torque)) and not np.isfinite(vp):
         return k
     # A large batch (> 64) is a search: every 4th node ranks it. Smaller batches (finalists,
     # the plan) are bounded on their nodes and the midpoints between them.
@@ -181,6 +178,11 @@ def swing_kappa_max(robot: UnderactuatedRobot, limits: Limits, swing: Swing,
                            evaluations=0, ddtheta_left=left)
     elif path.theta.shape[0] <= 64:
         path = densify(path)
+    if np.isfinite(vp):
+        with np.errstate(divide="ignore"):
+            k = np.minimum(k, (1 - TABLE_MARGIN) * vp / np.abs(path.dtheta).max(axis=1))
+    if np.all(np.isinf(limits.torque)):
+        return k
     s_n, th_p, dth_p, ddth_p = path.s, path.theta, path.dtheta, path.ddtheta
     prof = swing.profile
     f, df, ddf = prof.f(s_n), prof.df(s_n), prof.ddf(s_n)

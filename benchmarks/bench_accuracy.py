@@ -23,7 +23,7 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     arm = nonholo.load("planar_2r", passive="joint2")
-    cases = [(f"RK4 {n}", nonholo.RK4(n)) for n in (64, 128, 256, 512)]
+    cases = [(f"RK4 {n}", nonholo.RK4(n)) for n in (32, 64, 128, 256, 512)]
     cases += [(f"DOP853 rtol {t:g}", nonholo.Adaptive(rtol=t, atol=t * 1e-2))
               for t in (1e-6, 1e-8, 1e-10)]
     print(f"paper's example, exhaustive search, median of {args.repeat}:")

@@ -30,7 +30,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
-    print(f"median of {args.repeat} plans (s), RK4 256 (search ranked with RK4 64):")
+    print(f"median of {args.repeat} plans (s), RK4 {nonholo.planner.DEFAULT_STEPS}, default search:")
     print(f"  {'robot':<10}{'joints':>7}{'plan s':>9}{'check s':>9}{'total s':>9}"
           f"{'feasible':>10}{'Eq.8 evals':>12}")
     for name, kw, start, goal in CASES:

@@ -8,6 +8,8 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import pytest
 
+import nonholo
+
 from nonholo.cli import PAPER_FIG5, main
 from nonholo.maps import RobotSpec, feasibility_map, parse_axis
 
@@ -118,3 +120,19 @@ def test_default_search_is_never_worse_than_the_exhaustive_one(fig4, fig4_fast):
             assert fast[goal][1] <= total + 1e-3, (goal, fast[goal][1], total)
             better += fast[goal][1] < total - 1e-6
     assert better > 0.9 * len(fast)  # the finer, continuous search pays almost everywhere
+
+
+@pytest.mark.parametrize("goal", [(0.524, 1.571), (2.5, -2.0), (1.0, 0.3)])
+def test_batched_and_plain_plans_agree(planar_2r, goal):
+    """The same plan (θ_am, times to 1e-9) from one batched Pinocchio call per stage and from the
+    plain loop of scalar pin.rnea calls, with the default (fast) search."""
+    from nonholo import plan
+
+    kw = dict(verify=False, integrator=nonholo.RK4(64))
+    planar_2r.swing_a_cache.clear()
+    a = plan(planar_2r, [0.0, 0.0], list(goal), **kw)
+    planar_2r.swing_a_cache.clear()
+    b = plan(planar_2r, [0.0, 0.0], list(goal), batched=False, **kw)
+    np.testing.assert_allclose(a.intermediate, b.intermediate, atol=1e-9, rtol=0)
+    for k in ("swing_a", "free", "swing_b"):
+        assert abs(getattr(a.durations, k) - getattr(b.durations, k)) < 1e-9

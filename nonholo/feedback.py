@@ -247,9 +247,16 @@ class Controller:
         rc = reduced_constraint(r, run.swing, x, tp, xd, dtp)
         coef = rc.m_a / rc.m_p + d1
         edd = -g.k_v * self.de_p - g.k_p * self.e_p  # Eq. 22
-        track = -(edd + rc.b / rc.m_p + d2 * xd**2) / coef  # Eq. 21
         cap = g.max_acc_factor * self._nominal_peak(run)
-        track = float(np.clip(track, -cap, cap))
+        num = edd + rc.b / rc.m_p + d2 * xd**2
+        if abs(coef) < 1e-12 or not np.isfinite(coef):
+            # Eq. 21's coefficient vanishes (the singularity the errata warns of): it cannot
+            # steer the passive joint here; command the largest allowed acceleration against
+            # the error, or the feed-forward when there is none.
+            track = ff if num == 0 or not np.isfinite(num) else -np.sign(num * coef) * cap
+        else:
+            track = -num / coef  # Eq. 21
+        track = float(np.clip(track, -cap, cap)) if np.isfinite(track) else ff
         w = (s - g.s_on) / g.s_blend if g.s_blend > 0 else 1.0
         if w < 1.0:
             w = w * w * (3.0 - 2.0 * w)  # smoothstep: a continuous switch

@@ -69,9 +69,9 @@ def _vector(value: object, size: int, what: str, names: list[str], finite: bool 
     if arr.size == 1:
         arr = np.full(size, float(arr[0]))
     if arr.size != size:
+        which = "joint, the passive one included" if "velocity" in what else "active joint"
         raise InputError(
-            f"give one {what} or one per active joint ({size}: {', '.join(names)}), "
-            f"got {arr.size}"
+            f"give one {what} or one per {which} ({size}: {', '.join(names)}), got {arr.size}"
         )
     if np.any(np.isnan(arr)) or np.any(arr <= 0) or (finite and not np.all(np.isfinite(arr))):
         raise InputError(

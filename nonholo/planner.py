@@ -123,6 +123,7 @@ def connect(
                 ok &= ~short
         turns = np.round((theta_pA + omega * free - theta_pB) / TWO_PI)
         t_a, t_b = 1.0 / kappa_a, 1.0 / kappa_b
+        ok &= np.isfinite(t_a + free + t_b)  # a factor may underflow: then no plan
         inf = np.full_like(free, np.inf)
         return Connection(
             theta_pA=theta_pA, rate_pA=rate_pA, theta_pB=theta_pB, rate_pB=rate_pB, ok=ok,
@@ -702,6 +703,15 @@ def plan(
     """
     start = robot.check_angles(start, "start")
     goal = robot.check_angles(goal, "goal")
+    for name, value in (("span", span), ("step", step)):
+        if not (isinstance(value, (int, float, np.floating)) and np.isfinite(value)
+                and value > 0):
+            raise InputError(f"the search {name} must be a positive angle in rad, got {value!r}")
+    for name, value in (("candidates", candidates), ("starts", starts),
+                        ("finalists", finalists), ("threads", threads),
+                        ("search_steps", 1 if search_steps is None else search_steps)):
+        if not (isinstance(value, (int, np.integer)) and value >= 1):
+            raise InputError(f"{name} must be a whole number of at least 1, got {value!r}")
     if np.array_equal(start, goal):
         raise InputError("start equals goal: the arm is already there, nothing to plan")
     limits = make_limits(robot, max_acc, torque_limits=torque_limits,

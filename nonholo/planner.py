@@ -47,6 +47,8 @@ DEFAULT_STEPS = 128
 #: RK4 steps of the fast search's ranking, one active joint (splined) and several.
 SEARCH_STEPS_1D = 32
 SEARCH_STEPS_ND = 16
+#: The longest positioning time (s) a candidate may have: beyond, rates are numerical zeros.
+MAX_TOTAL = 1e9
 #: Extra shortest free rotation (s) while candidates are ranked with the search integrator.
 COARSE_MARGIN = 1e-3
 #: The paper's acceleration limit of the active joint (Sec. 5), rad/s².
@@ -123,7 +125,9 @@ def connect(
                 ok &= ~short
         turns = np.round((theta_pA + omega * free - theta_pB) / TWO_PI)
         t_a, t_b = 1.0 / kappa_a, 1.0 / kappa_b
-        ok &= np.isfinite(t_a + free + t_b)  # a factor may underflow: then no plan
+        # A factor may underflow, or a rate be so small that the motion would outlast any
+        # use (MAX_TOTAL): then there is no plan.
+        ok &= np.isfinite(t_a + free + t_b) & (t_a + free + t_b < MAX_TOTAL)
         inf = np.full_like(free, np.inf)
         return Connection(
             theta_pA=theta_pA, rate_pA=rate_pA, theta_pB=theta_pB, rate_pB=rate_pB, ok=ok,

@@ -3,6 +3,12 @@
 from __future__ import annotations
 
 import pytest
+from hypothesis import settings
+
+# The same examples on every run (CI must not be flaky); failures found once are kept as
+# explicit regression tests.
+settings.register_profile("nonholo", derandomize=True, deadline=None)
+settings.load_profile("nonholo")
 
 import nonholo
 from nonholo.cli import PAPER_GOAL, PAPER_START

@@ -177,7 +177,7 @@ REFUSALS = [
     pytest.param(lambda t: plan_args("--steps", "64", "--search", "grid",
                                      goal=["-0.01", "0.01"]),
                  ("no intermediate posture", "sign condition"), id="no-plan"),
-    pytest.param(lambda t: plan_args("--steps", "64", goal=["-0.01", "0.01"]),
+    pytest.param(lambda t: plan_args("--steps", "8"),
                  ("fails its own check", "--steps"), id="plan-fails-its-check"),
 ]
 

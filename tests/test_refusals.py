@@ -351,14 +351,27 @@ def test_no_plan_when_the_sign_condition_never_holds(arm) -> None:
 
 
 def test_plan_failing_its_own_check_is_refused(arm) -> None:
-    """Between the grid's postures the fast search finds the thin band where the sign condition
-    holds, but there the passive rate is nearly zero: a free rotation of minutes, over which the
-    integrator's error grows past the check. The plan is refused, not returned."""
-    p = nonholo.plan(arm, [0.0, 0.0], [-0.01, 0.01], verify=False)
-    assert p.durations.free > 100.0
+    """A plan whose independent simulation misses the goal (here: RK4 at 8 steps, far too
+    coarse) is refused with NoPlanError naming the fix, never returned."""
+    p = nonholo.plan(arm, [0.0, 0.0], [0.524, 1.571], integrator=RK4(steps=8), search_steps=8,
+                     verify=False)
     assert p.verify().final_error > 1e-4  # the check this refusal rests on
-    msg = refused(NoPlanError, nonholo.plan, arm, [0.0, 0.0], [-0.01, 0.01])
+    msg = refused(NoPlanError, nonholo.plan, arm, [0.0, 0.0], [0.524, 1.571],
+                  integrator=RK4(steps=8), search_steps=8)
     assert "fails its own check" in msg and "--steps" in msg
+
+
+def test_plan_in_the_thin_band_between_grid_postures_is_verified(arm) -> None:
+    """Between the paper's grid postures the fast search finds the thin band where the sign
+    condition holds for (0, 0) -> (-0.01, 0.01): a passive rate near zero and a free rotation
+    of minutes. Such a plan is returned only when its own check passes."""
+    try:
+        p = nonholo.plan(arm, [0.0, 0.0], [-0.01, 0.01])
+    except NoPlanError as exc:
+        assert "fails its own check" in str(exc)
+    else:
+        assert p.durations.free > 100.0
+        assert p.check.final_error <= 1e-4 and p.check.final_rate <= 1e-3
 
 
 # ----------------------------------------------------------------------------- output paths

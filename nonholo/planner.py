@@ -752,17 +752,22 @@ def plan(
     na = robot.a.size
     if na == 1 and refine:
         if optimize_profiles:
-            found = _search_1d(problem, span, step, _NODE_STEP, _DENSITY // 4, minima=2,
-                               variants=list(zip(_family_grid(family), _family_grid(family))))
-            if found is not None:
-                ga, gb = (_family_grid(family, c, 1) for c in found.profiles)
+            # The cycloid's own search, then every pairing of a parameter grid (the cycloid
+            # among them), then a finer grid around the best: the best of the three, so never
+            # worse than the paper's profile.
+            tries = [_search_1d(problem, span, step, _NODE_STEP, _DENSITY, minima=2,
+                                variants=[(CYCLOID, CYCLOID)])]
+            grid = _family_grid(family)
+            tries.append(_search_1d(problem, span, step, _NODE_STEP, _DENSITY // 4, minima=4,
+                                    variants=list(zip(grid, grid))))
+            if tries[-1] is not None:
+                ga, gb = (_family_grid(family, c, 1) for c in tries[-1].profiles)
                 G = max(len(ga), len(gb))
                 ga, gb = ga + [ga[-1]] * (G - len(ga)), gb + [gb[-1]] * (G - len(gb))
-                finer = _search_1d(problem, span, step, _NODE_STEP, _DENSITY, minima=2,
-                                   variants=list(zip(ga, gb)))
-                if finer is not None and finer.conn.total[finer.best] <= found.conn.total[
-                        found.best]:
-                    found = finer
+                tries.append(_search_1d(problem, span, step, _NODE_STEP, _DENSITY, minima=4,
+                                        variants=list(zip(ga, gb))))
+            tries = [t for t in tries if t is not None]
+            found = min(tries, key=lambda t: t.conn.total[t.best]) if tries else None
         else:
             found = _search_1d(problem, span, step, _NODE_STEP, _DENSITY, minima=2)
         if found is not None:

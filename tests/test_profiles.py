@@ -142,3 +142,16 @@ def test_cli_profiles(capsys):
                  "1.571", "--profile", "bangbang", "--sigma", "1.5"])
     err = capsys.readouterr().err
     assert code == 2 and "sigma" in err and len(err.strip().splitlines()) == 1
+
+
+def test_optimized_profiles_are_never_worse_than_the_cycloid_on_fig4_goals(planar_2r):
+    """Over a spread of the Fig. 4 goals the optimised plan never takes longer than the
+    cycloid's (a coarse-ranked pairing once gave motions of days: the search now keeps the
+    cycloid's own answer as a candidate)."""
+    kw = dict(verify=False, integrator=RK4(64))
+    for a in (np.pi / 4, np.pi / 2, np.pi):
+        for b in np.linspace(-np.pi, np.pi, 7):
+            cyc = nonholo.plan(planar_2r, [0, 0], [a, b], **kw)
+            opt = nonholo.plan(planar_2r, [0, 0], [a, b], optimize_profiles=True, **kw)
+            assert opt.durations.total <= cyc.durations.total + 1e-9, (a, b)
+            assert opt.durations.total < 1e3

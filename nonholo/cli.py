@@ -543,7 +543,8 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         return f"  {name:<22}{ref:>10.3f}{a:>16.3f}{b:>12.3f}  {unit}"
 
     print("The paper's example (Sec. 5, Fig. 5) on planar_2r: L = 0.3 m, lambda = 0.2 m,")
-    print("from (0, 0) to (0.524, 1.571) rad, |acceleration| <= 4*pi rad/s^2, RK4 256 steps.")
+    print("from (0, 0) to (0.524, 1.571) rad, |acceleration| <= 4*pi rad/s^2, "
+          f"RK4 {DEFAULT_STEPS} steps.")
     print(f"  {'':<22}{'paper':>10}{'paper search':>16}{'refined':>12}")
     print(row("intermediate angle", PAPER_FIG5["intermediate"], paper.intermediate[0],
               refined.intermediate[0], "rad"))
@@ -557,8 +558,9 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         assert c is not None
         print(f"  check ({label}): passive torque residual {c.residual_max:.1e} N m; "
               f"independent simulation ends {c.final_error:.1e} rad from the goal")
-    print("'paper search': theta_a0 +/- pi at pi/180, as in the paper; 'refined': then zoomed "
-          "to the continuous optimum of the total time.")
+    print("'paper search': theta_a0 +/- pi at pi/180, every candidate integrated (--search "
+          "grid); 'refined': the default fast search, 16 times finer, up to where the free "
+          "rotation vanishes.")
     if html:
         print(f"wrote {html}: a replay of the refined plan; open it in a browser")
     return 0

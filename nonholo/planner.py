@@ -594,9 +594,9 @@ def _family_grid(family: type, centre: Profile | None = None, level: int = 0) ->
         return [CYCLOID]
     if level == 0:  # the paper's cycloid competes too
         return [CYCLOID, *_family_grid(family, None, -1)]
-    sig = ((np.linspace(0.2, 0.8, 7) if family is BangBang else np.linspace(0.3, 0.7, 5))
-           if level < 0 else np.clip(centre.sigma + np.linspace(
-               -0.05, 0.05, 5 if family is BangBang else 3), 0.05, 0.95))
+    sig = (np.linspace(0.3, 0.7, 5) if level < 0
+           else np.clip(centre.sigma + np.linspace(-0.05, 0.05, 5 if family is BangBang else 3),
+                        0.05, 0.95))
     if family is BangBang:
         return [BangBang(float(s)) for s in np.unique(sig)]
     rho = (np.array([0.3, 0.6, 1.0]) if level < 0

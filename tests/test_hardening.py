@@ -4,31 +4,36 @@
     nonholo.errors, a one-line message naming the problem) and through the CLI (exit code 2,
     one line on stderr, no traceback). Already covered elsewhere, and not repeated here:
 
-    ===============================  =========================================  ===============
-    bad input                        API (tests/...)                            CLI
-    ===============================  =========================================  ===============
-    missing file                     test_refusals::test_missing_urdf_file       test_cli (both)
-    URDF that is not XML             test_refusals::test_malformed_urdf_not_xml  test_cli
-    floating base                    test_refusals::test_floating_joint          test_cli
-    mimic joint                      test_refusals::test_mimic_joint_in_model    test_cli
-    spherical joint                  -- here --                                  -- here --
-    prismatic passive joint          test_refusals::test_prismatic_passive_joint test_cli
-    unknown joint name (passive)     test_refusals::test_unknown_passive_...     test_cli
-    unknown joint name (--lock)      -- here --                                  -- here --
-    wrong count of angles            test_refusals::test_wrong_number_of_angles  test_cli
-    NaN or inf angles                test_refusals::test_non_finite_angles       test_cli
-    goal outside the joint limits    test_ndof (passive joint, type only)        -- here --
-                                     -- here -- (active and passive, message)
-    zero or negative max-acc         test_refusals::test_bad_acceleration_limit  test_cli
-    start equal to goal              test_refusals::test_start_equals_goal       test_cli
-    integrable passive joint         test_refusals::test_integrable_*            test_cli
-    gravity on the passive joint     test_refusals::test_gravity_on_passive_...  test_cli (both)
-    output folder that is missing    test_refusals::test_output_path_folder_...  test_cli (both)
-    ===============================  =========================================  ===============
+    =============================  ============================================  ==============
+    bad input                      API (tests/test_refusals.py unless named)     CLI (test_cli)
+    =============================  ============================================  ==============
+    missing file                   test_missing_urdf_file                        missing-urdf
+    URDF that is not XML           test_malformed_urdf_not_xml (+ empty, root)   urdf-not-xml
+    floating base                  test_floating_joint                           floating-joint
+    mimic joint                    test_mimic_joint_in_model, _on_passive_joint  mimic-joint
+    spherical joint                -- here --                                    -- here --
+    prismatic passive joint        test_prismatic_passive_joint                  prismatic-...
+    unknown joint name (passive)   test_unknown_passive_joint_name (+ ur5)       unknown-pass..
+    unknown joint name (--lock)    -- here --                                    -- here --
+    wrong count of angles          test_wrong_number_of_angles                   start-3-angles
+    NaN or inf angles              test_non_finite_angles (+ property)           goal-nan *,
+                                                                                 start-inf
+    goal outside the joint limits  test_ndof::test_goal_outside_limits_is_...    -- here --
+                                   (passive joint, type only); -- here --
+                                   (active and passive, start and goal, text)
+    zero or negative max-acc       test_bad_acceleration_limit (+ property)      max-acc-0, -neg
+    start equal to goal            test_start_equals_goal                        start-equals-..
+    integrable passive joint       test_integrable_* (ur5, planar_2r, CoM)       integrable-*
+    gravity on the passive joint   test_gravity_on_passive_joint (ur5)           gravity-on-* *
+    output folder that is missing  test_output_path_folder_missing,              bad_output_..*
+                                   test_output::test_bad_output_paths_are_...
+    =============================  ============================================  ==============
 
-    "both" = in-process and as a real process. The new cases here run in-process and, once
-    more, as real processes of the console script. Also here: API parameters of the search
-    that reach Python's own errors (step, span, starts), and a misleading message.
+    * also as a real process there. The new cases run here in-process (nonholo.cli.main) and
+    two of them once more as real processes of the console script. Also here: plan()'s search
+    arguments (step, span, starts, candidates), which reached Python's own errors, the
+    velocity-limit count message, and an acceleration limit so small that the plan lasts a
+    day.
 
 (b) A real ``nonholo plan ... --out`` process writing over an existing file is killed with
     SIGKILL at random moments, including in the middle of the write (the child slows the write
@@ -37,12 +42,13 @@
     times. The target must be the old file byte for byte or a complete, valid new file.
 
 (c) Degenerate plans: an intermediate posture equal to the start or the goal (a swing of zero
-    length), a passive rate of zero after Swing A, a singular coefficient in Eq. 21.
+    length), a goal reached by the passive joint alone, a passive rate of zero after Swing A
+    (and at Swing B, in the controller), a singular coefficient in Eq. 21 (near the goal, and
+    exactly 0, also 0/0).
 """
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import random
@@ -59,6 +65,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from urdf_chains import _joint, _link, _robot, two_link
 
 import nonholo
 from nonholo.cli import main
@@ -72,7 +79,6 @@ from nonholo.integrate import RK4
 from nonholo.limits import make_limits
 from nonholo.planner import Problem, connect
 from nonholo.robots import load, load_urdf, read_urdf
-from urdf_chains import _joint, _link, _robot, two_link
 
 PAPER_START = ["0", "0"]
 PAPER_GOAL = ["0.524", "1.571"]
@@ -228,7 +234,7 @@ def real_processes(tmp_path_factory) -> dict[str, subprocess.CompletedProcess]:
     for name in ("spherical", "goal-outside-active-limits"):
         argv, _ = cases[name]
         done[name] = subprocess.run(console() + argv, cwd=cwd, capture_output=True, text=True,
-                                    timeout=120)
+                                    timeout=120, check=False)
     assert list(cwd.iterdir()) == []
     return done
 
@@ -242,14 +248,10 @@ def test_cli_refusal_real_process(name: str, real_processes, tmp_path: Path) -> 
 
 # --------------------------------------------------------------- search parameters (API)
 
-#: plan()'s search arguments are not validated: step=0 raises ZeroDivisionError
-#: (planner._search_1d, ``a / step``); step < 0 or NaN and span NaN or <= 0 raise numpy's and
-#: scipy's ValueErrors ("arange: cannot compute length", "cannot convert float NaN to
-#: integer", CubicSpline's "`x` must be strictly increasing sequence."); starts=0 raises
-#: "attempt to get argmin of an empty sequence" (_refine_nd); candidates <= 0 is silently
-#: taken as 2 Sobol points (_sobol_candidates: m = ceil(log2(max(count, 2)))).
-
-
+#: Found by this file: plan() did not validate these (step=0 raised ZeroDivisionError in
+#: planner._search_1d, step < 0 / NaN and span NaN / <= 0 numpy's and scipy's ValueErrors,
+#: starts=0 "attempt to get argmin of an empty sequence", candidates <= 0 was taken as 2);
+#: fixed in e2a705c.
 @pytest.mark.parametrize("robot_name, kwargs, needle", [
     pytest.param("planar_2r", {"step": 0.0}, "step", id="2r-step-zero"),
     pytest.param("planar_2r", {"step": -0.01}, "step", id="2r-step-negative"),
@@ -477,6 +479,45 @@ def test_killed_plan_leaves_the_old_file_or_a_complete_new_one(tmp_path: Path,
     _leftovers(out, target)
 
 
+def test_killed_writer_of_huge_arrays_never_truncates(tmp_path: Path) -> None:
+    """write_samples() at full speed on 41 MB files in a loop (about 0.2 s a write), killed at
+    random times: the old file or a whole new one, never a mixture or a truncated zip."""
+    rng = random.Random(7)
+    rows = 1_700_000  # t (m,) and q (m, 2): 40.8 MB of float64
+    out = tmp_path / "out"
+    out.mkdir()
+    target = out / "huge.npz"
+    old = _old_npz(target)
+    script = tmp_path / "loop_child.py"
+    script.write_text(LOOP_CHILD)
+    seen = set()
+    for _ in range(4):
+        target.write_bytes(old)
+        proc = subprocess.Popen([sys.executable, str(script), str(target), str(rows),
+                                 str(Path(nonholo.__file__).parent)],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        assert proc.stdout.readline().strip() == "ready"
+        time.sleep(rng.uniform(0.0, 1.0))
+        proc.send_signal(signal.SIGKILL)
+        _, err = proc.communicate(timeout=60)
+        assert proc.returncode == -signal.SIGKILL, err
+        got = target.read_bytes()
+        if got == old:
+            seen.add("old")
+        else:
+            with zipfile.ZipFile(target) as zf:
+                assert zf.testzip() is None
+            with np.load(target) as z:
+                q, t = z["q"], z["t"]
+                assert q.shape == (rows, 2) and t.shape == (rows,)
+                values = np.unique(q)
+                assert values.size == 1 and values[0] in (1.0, 2.0)
+                seen.add(float(values[0]))
+        for name in _leftovers(out, target):  # a killed write's temporary file
+            (out / name).unlink()
+    assert seen
+
+
 def test_output_file_gets_the_usual_permissions(tmp_path: Path) -> None:
     from nonholo.output import write_samples
 
@@ -696,3 +737,27 @@ def test_eq21_with_an_exactly_singular_coefficient(paper_plan, monkeypatch,
     tau = ctrl.command(0.0, theta, dtheta)
     assert ctrl.code in (fb.LAW_TRACK, fb.LAW_BLEND)  # Eq. 21 was in force
     assert np.all(np.isfinite(tau)), tau
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "BUG: a tiny but valid acceleration limit makes a plan last 92000 s, and Plan.verify "
+    "(sample_rate(2000) for the residual, torque splines at 4 kHz, the simulation's 1 kHz "
+    "output) allocates memory in proportion to the duration: MemoryError and a traceback "
+    "(exit 1) under a 2 GB limit, gigabytes and minutes without one"))
+def test_a_plan_lasting_a_day_is_refused_or_returned_not_a_memory_error(tmp_path) -> None:
+    """`nonholo plan --max-acc 1e-8`: positive and finite, so accepted; the plan lasts about
+    a day. In a real process limited to 2 GB of address space: a plan or a one-line refusal
+    (exit code 0 or 2), never a traceback."""
+    import resource
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (2 << 30, 2 << 30))
+
+    argv = ["plan", "--robot", "planar_2r", "--start", *PAPER_START, "--goal", *PAPER_GOAL,
+            "--max-acc", "1e-8"]
+    res = subprocess.run(console() + argv, cwd=tmp_path, capture_output=True, text=True,
+                         timeout=300, preexec_fn=limit, check=False)
+    assert "Traceback" not in res.stderr, res.stderr[-400:]
+    assert res.returncode in (0, 2), res.returncode
+    if res.returncode == 2:
+        assert_one_line_refusal(res.returncode, res.stdout, res.stderr)

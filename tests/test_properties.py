@@ -17,11 +17,14 @@ and goal postures.
    refuses.
 2. Sec. 3.1: the path θ_p(s) does not change with κ. Eq. 4 is integrated in *time* (scipy
    DOP853, Pinocchio CRBA and nonLinearEffects, nothing of nonholo's Eq. 8) for two different
-   κ, and both runs lie on the planner's κ = 1 s-table, with θ̇_p / κ on dθ_p/ds (Eq. 9–10).
+   κ, and both runs lie on the κ = 1 s-table of ``integrate_swing``, with θ̇_p / κ on
+   dθ_p/ds (Eq. 9–10), to the table's own precision; on random swings, and (inside property
+   1) on both swings of every returned plan at twice its κ.
 3. Eq. 27: along a planned swing, ẋ_a²(x_a) = ẋ_a0² exp(∫ 2 a(z) dz), with a(x_a) of Eq. 23–24
    built from Pinocchio's m_a, m_p, b (Eq. 14–15) and the desired path's x_a-derivatives
-   (errata formula), and ẋ_a taken from ``Plan.sample``. The same check with the misprinted
-   formula of the paper fails, which shows that it can.
+   (errata formula, cross-checked against the controller's ``DesiredPath`` lookup), and ẋ_a
+   taken from ``Plan.sample``. The same check with the misprinted formula of the paper
+   fails, which shows that it can.
 
 Cost: the planner's default settings (its default search and integrator, RK4 at 128 steps);
 a dozen examples per planning property. Examples hypothesis found failing are kept as
@@ -38,8 +41,9 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from hypothesis import HealthCheck, assume, given, note, settings
+from hypothesis import HealthCheck, Phase, assume, event, example, given, note, settings
 from hypothesis import strategies as st
+from hypothesis.errors import InvalidArgument
 from scipy.integrate import solve_ivp
 
 import nonholo
@@ -65,6 +69,13 @@ FINAL_ERROR = 1e-4
 RESIDUAL_REL = 5e-3
 #: ``plan.check.final_rate`` bound (rad/s), the planner's own.
 FINAL_RATE = 1e-3
+#: Eq. 27 holds on ln ẋ_a² to this times (1 + the size of ∫2a dz): the s-table's second
+#: derivative between RK4 nodes is accurate to O(h³) (measured: 1e-6 per unit at 256 steps,
+#: up to 3e-5 at 128); the paper's misprinted d²θ_pd/dx_a² is off by 0.2 to 10 per unit.
+EQ27_TOL = 2e-4
+#: Planning examples cost about a second each: a failure is reported as found, not shrunk
+#: (shrinking took more than five minutes).
+NO_SHRINK = (Phase.explicit, Phase.reuse, Phase.generate)
 
 
 # ----------------------------------------------------------------------------- random arms
@@ -88,8 +99,8 @@ class ArmSpec:
         return len(self.lengths)
 
     def urdf(self) -> str:
-        parts = ['<?xml version="1.0"?>\n<robot name="random_planar">\n'
-                 '  <link name="base_link"/>\n']
+        parts = [('<?xml version="1.0"?>\n<robot name="random_planar">\n'
+                  '  <link name="base_link"/>\n')]
         parent, offset = "base_link", 0.0
         for i in range(self.n):
             name, child = f"j{i + 1}", f"l{i + 1}"
@@ -124,7 +135,7 @@ class ArmSpec:
 @st.composite
 def arm_specs(draw, min_joints: int = 2, max_joints: int = 4) -> ArmSpec:
     n = draw(st.integers(min_joints, max_joints))
-    floats = lambda lo, hi: st.floats(lo, hi, allow_nan=False, allow_infinity=False)  # noqa: E731
+    floats = lambda lo, hi: st.floats(lo, hi, allow_nan=False, allow_infinity=False)
     lengths = draw(st.tuples(*[floats(0.1, 0.5)] * n))
     masses = draw(st.tuples(*[floats(0.2, 3.0)] * n))
     com_frac = draw(st.tuples(*[floats(0.2, 0.8)] * n))
@@ -156,6 +167,14 @@ def plan_settings(n: int) -> dict:
 
 # ----------------------------------------------------------------------------- physics helpers
 
+def say(text: str) -> None:
+    """hypothesis.note inside a property (shown with a failing example), nothing outside."""
+    try:
+        note(text)
+    except InvalidArgument:
+        pass
+
+
 def passive_torque(robot: nonholo.UnderactuatedRobot, smp: nonholo.Samples
                    ) -> tuple[np.ndarray, np.ndarray]:
     """At each sample: τ_p by Pinocchio's RNEA on the sampled θ, θ̇, θ̈ (the passive joint's
@@ -185,7 +204,7 @@ def relative_residual(robot: nonholo.UnderactuatedRobot, plan: nonholo.Plan,
 
 
 def passive_in_time(robot: nonholo.UnderactuatedRobot, swing: Swing, kappa: float,
-                    theta_rest: float, backward: bool, s_out: np.ndarray
+                    theta_rest: float, backward: bool, s_out: np.ndarray, tol: float = 1e-12
                     ) -> tuple[np.ndarray, np.ndarray]:
     """θ_p and θ̇_p at t = s/κ along one swing scaled by κ, from rest at s = 0 (or at s = 1
     when ``backward``), by Eq. 4 in time: θ̈_p = −(m_pa θ̈_a + b_p)/m_pp with M from CRBA and
@@ -208,7 +227,7 @@ def passive_in_time(robot: nonholo.UnderactuatedRobot, swing: Swing, kappa: floa
 
     T = 1.0 / kappa
     span = (T, 0.0) if backward else (0.0, T)
-    sol = solve_ivp(rhs, span, [theta_rest, 0.0], method="DOP853", rtol=1e-12, atol=1e-12,
+    sol = solve_ivp(rhs, span, [theta_rest, 0.0], method="DOP853", rtol=tol, atol=tol,
                     dense_output=True)
     assert sol.success, sol.message
     y = sol.sol(s_out / kappa)
@@ -252,10 +271,9 @@ def eq27_check(robot: nonholo.UnderactuatedRobot, plan: nonholo.Plan, which: str
         for k in range(0, points, points // 16):
             got = path.at(float(x[k]))
             np.testing.assert_allclose(got[:3], (th[k], d1[k], d2[k]), rtol=1e-7, atol=1e-9)
-    m_a, m_p, b = np.array([
-        (lambda rc: (rc.m_a, rc.m_p, rc.b))(
-            reduced_constraint(robot, swing, float(x[k]), float(th[k]), 1.0, float(d1[k])))
-        for k in range(points)]).T
+    rcs = [reduced_constraint(robot, swing, float(x[k]), float(th[k]), 1.0, float(d1[k]))
+           for k in range(points)]
+    m_a, m_p, b = np.array([(rc.m_a, rc.m_p, rc.b) for rc in rcs]).T
     coef = m_a / m_p + d1
     a_of_x = -(b / m_p + d2) / coef
     good = np.abs(coef) > 0.02 * np.abs(m_a / m_p).max()
@@ -334,7 +352,7 @@ def check_plan_is_sound(robot: nonholo.UnderactuatedRobot, plan: nonholo.Plan,
     # Eq. 2 along the plan, by the test's own Pinocchio calls: small, and integrator error,
     # i.e. shrinking with the integrator's step (the same plan with twice the steps).
     rel = relative_residual(robot, plan)
-    note(f"relative passive torque residual {rel:.2e}; check {c}")
+    say(f"relative passive torque residual {rel:.2e}; check {c}")
     assert rel <= RESIDUAL_REL
     if c is not None:
         smp = plan.sample(np.linspace(0.0, d.total, 3000))
@@ -343,8 +361,30 @@ def check_plan_is_sound(robot: nonholo.UnderactuatedRobot, plan: nonholo.Plan,
         finer = refine_check()
         if np.array_equal(finer.intermediate, plan.intermediate):
             rel2 = relative_residual(robot, finer)
-            note(f"with twice the RK4 steps: {rel2:.2e}")
+            say(f"with twice the RK4 steps: {rel2:.2e}")
             assert rel2 <= rel / 4 + 1e-12, (rel, rel2)
+            check_swings_in_time(robot, plan, finer)
+
+
+def check_swings_in_time(robot: nonholo.UnderactuatedRobot, plan: nonholo.Plan,
+                         finer: nonholo.Plan) -> None:
+    """Sec. 3.1 on the plan itself: each swing's passive motion integrated in time (Eq. 4,
+    :func:`passive_in_time`) at twice the plan's κ lies on the plan's κ = 1 s-table, to the
+    table's precision (estimated from the plan with twice the steps). (At the plan's own κ
+    the check's simulation covers it.)"""
+    for swing, path, fine, kappa, rest, backward in (
+            (plan.swing_a, plan.path_a, finer.path_a, plan.kappa_a, plan.start[robot.p], False),
+            (plan.swing_b, plan.path_b, finer.path_b, plan.kappa_b, plan.goal[robot.p], True)):
+        s = path.s
+        if not (fine.s.size == 2 * s.size - 1 and np.array_equal(fine.s[::2], s)):
+            continue
+        err = np.abs(path.theta[0] - fine.theta[0, ::2])
+        derr = np.abs(path.dtheta[0] - fine.dtheta[0, ::2])
+        floor = 1e-8 * (1.0 + np.abs(path.theta).max() + np.abs(path.dtheta).max())
+        k = 2.0 * kappa
+        th, dth = passive_in_time(robot, swing, k, rest, backward, s, tol=1e-10)
+        assert np.all(np.abs(th - path.theta[0]) <= 2 * err + floor)
+        assert np.all(np.abs(dth / k - path.dtheta[0]) <= 2 * derr + floor)
 
 
 def accurate_end(plan: nonholo.Plan) -> tuple[float, float]:
@@ -358,7 +398,8 @@ def accurate_end(plan: nonholo.Plan) -> tuple[float, float]:
 
 # ----------------------------------------------------------------------------- property 1
 
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=12, deadline=None, phases=NO_SHRINK,
+          suppress_health_check=[HealthCheck.too_slow])
 @given(problems())
 def test_random_arm_plan_is_refused_or_reaches_the_goal(problem) -> None:
     spec, start, goal = problem
@@ -380,7 +421,9 @@ def test_random_arm_plan_is_refused_or_reaches_the_goal(problem) -> None:
         assert "\n" not in msg, msg
         if "its own check" not in msg:
             assert "sign condition" in msg or "limits" in msg, msg
+            event("NoPlanError: sign condition or limits")
             return
+        event("NoPlanError: the plan fails its own check")
         # Refused because the independent simulation misses the goal: the plan itself must
         # still be sound, and an accurate simulation must miss the goal too (within a
         # factor 2 of the thresholds: the refusal is the check's judgement, not noise).
@@ -393,10 +436,12 @@ def test_random_arm_plan_is_refused_or_reaches_the_goal(problem) -> None:
             f"{rate:.2e} rad/s: {msg}")
         return
     check_plan_is_sound(robot, plan, start, goal, max_acc, finer(plan))
+    event(f"plan returned ({spec.n} joints)")
     c = plan.check
     assert c.final_error <= FINAL_ERROR and c.final_rate <= FINAL_RATE, c
     if c.final_error > 0.1 * FINAL_ERROR or c.final_rate > 0.1 * FINAL_RATE:
         # near the threshold: the verdict must not be the check's own integration error
+        event("plan returned near the check's thresholds")
         err, rate = accurate_end(plan)
         note(f"accurate simulation {err:.3e} rad, {rate:.3e} rad/s; check {c}")
         assert err <= 2 * FINAL_ERROR and rate <= 2 * FINAL_RATE
@@ -413,37 +458,79 @@ def test_random_arm_start_equal_goal_is_an_input_error(spec, data) -> None:
 
 # ----------------------------------------------------------------------------- property 2
 
-@settings(max_examples=20, deadline=None)
-@given(arm_specs(), st.data())
-def test_passive_path_does_not_depend_on_kappa(spec, data) -> None:
-    """Sec. 3.1 and Eq. 9–10 on random swings, forward (Swing A) and backward (Swing B)."""
-    robot = spec.load()
+@st.composite
+def swings_and_kappas(draw):
+    """A random arm, a random swing of its active joints (at least 0.05 rad), the passive
+    angle at rest, forward or backward, and two time-scaling factors κ1 < 1 < κ2."""
+    spec = draw(arm_specs())
     na = spec.n - 1
-    start_a = np.array(data.draw(st.tuples(*[st.floats(-math.pi, math.pi)] * na)))
-    end_a = np.array(data.draw(st.tuples(*[st.floats(-math.pi, math.pi)] * na)))
+    start_a = draw(st.tuples(*[st.floats(-math.pi, math.pi)] * na))
+    end_a = draw(st.tuples(*[st.floats(-math.pi, math.pi)] * na))
+    return (spec, start_a, end_a, draw(st.floats(-math.pi, math.pi)), draw(st.booleans()),
+            draw(st.floats(0.2, 1.0)), draw(st.floats(1.5, 5.0)))
+
+
+#: Found by hypothesis against a fixed tolerance (1e-6 (1 + max|dθ_p/ds|)): a light, short
+#: last link spins the passive joint fast (13 rad in one swing), and RK4 at 256 steps is then
+#: off by 3e-5 rad; the tolerance is now the table's own precision.
+FAST_PASSIVE = (
+    ArmSpec(lengths=(0.5, 0.5, 0.5, 0.125), masses=(1.0, 1.0, 1.0, 1.0),
+            coms=(0.25, 0.25, 0.25, 0.03125),
+            inertias=(0.020833333333333332, 0.020833333333333332, 0.020833333333333332,
+                      0.0003255208333333333),
+            kinds=("continuous",) * 4, passive=3, gravity=False),
+    (0.0, 0.0, -2.0), (0.0, 1.0, 0.0), 0.0, False, 1.0, 2.0)
+
+
+@settings(max_examples=20, deadline=None, phases=NO_SHRINK)
+@given(swings_and_kappas())
+@example(FAST_PASSIVE)
+def test_passive_path_does_not_depend_on_kappa(case) -> None:
+    """Sec. 3.1 and Eq. 9–10 on random swings, forward (Swing A) and backward (Swing B).
+
+    The two runs in time (κ1 < 1 < κ2) must agree with each other to the precision of
+    DOP853 at 1e-12, and with the planner's s-table (RK4 at 256 steps) to the table's own
+    precision, estimated from the same table at 512 steps (RK4's error shrinks 16-fold per
+    doubling, so |T256 − T512| is within 7 % of the 256-step table's error)."""
+    spec, start_a, end_a, theta_rest, backward, k1, k2 = case
+    start_a, end_a = np.array(start_a), np.array(end_a)
     assume(np.abs(end_a - start_a).max() > 0.05)
-    theta_rest = data.draw(st.floats(-math.pi, math.pi))
-    backward = data.draw(st.booleans())
-    k1 = data.draw(st.floats(0.2, 1.0))
-    k2 = data.draw(st.floats(1.5, 5.0))
+    robot = spec.load()
     swing = Swing(start_a, end_a)
     table = integrate_swing(robot, swing, theta_rest, backward=backward, integrator=RK4(256))
+    fine = integrate_swing(robot, swing, theta_rest, backward=backward, integrator=RK4(512))
     s = table.s
-    tol = 1e-5 * (1.0 + np.abs(table.dtheta).max())  # two RK4 integrations, one in t
-    paths = []
+    np.testing.assert_array_equal(fine.s[::2], s)
+    err_th = np.abs(table.theta[0] - fine.theta[0, ::2])
+    err_dth = np.abs(table.dtheta[0] - fine.dtheta[0, ::2])
+    floor = 1e-9 * (1.0 + np.abs(table.theta).max() + np.abs(table.dtheta).max())
+    runs = []
     for kappa in (k1, k2):
         th, dth = passive_in_time(robot, swing, kappa, theta_rest, backward, s)
-        paths.append((th, dth / kappa))
-        np.testing.assert_allclose(th, table.theta[0], rtol=0, atol=tol)  # the same path
-        np.testing.assert_allclose(dth / kappa, table.dtheta[0], rtol=0, atol=tol)  # Eq. 9-10
-    np.testing.assert_allclose(paths[0][0], paths[1][0], rtol=0, atol=tol)
-    np.testing.assert_allclose(paths[0][1], paths[1][1], rtol=0, atol=tol)
+        runs.append((th, dth / kappa))
+        # the same path as the κ = 1 table (Sec. 3.1), and θ̇_p = κ dθ_p/ds (Eq. 9–10)
+        assert np.all(np.abs(th - table.theta[0]) <= 2 * err_th + floor)
+        assert np.all(np.abs(dth / kappa - table.dtheta[0]) <= 2 * err_dth + floor)
+    np.testing.assert_allclose(runs[0][0], runs[1][0], rtol=0, atol=10 * floor)
+    np.testing.assert_allclose(runs[0][1], runs[1][1], rtol=0, atol=10 * floor)
+    # not trivially so: the passive joint moves along the swing
+    assert np.abs(table.theta[0] - theta_rest).max() > 1e-6
 
 
 # ----------------------------------------------------------------------------- property 3
 
-@settings(max_examples=10, deadline=None)
+#: Found by hypothesis against a tolerance of 2e-5 per unit (right for RK4 256, not for the
+#: default RK4 128): Eq. 27 off by 4.7e-5 on Swing A.
+EQ27_CASE = (
+    ArmSpec(lengths=(0.5, 0.5, 0.25), masses=(1.0, 1.0, 1.0), coms=(0.25, 0.25, 0.125),
+            inertias=(0.020833333333333332, 0.020833333333333332, 0.005208333333333333),
+            kinds=("continuous", "continuous", "revolute"), passive=2, gravity=False),
+    (3.0, 0.0, 1.0), (0.0, -1.0, 1.0))
+
+
+@settings(max_examples=10, deadline=None, phases=NO_SHRINK)
 @given(problems(2, 3))
+@example(EQ27_CASE)
 def test_eq27_along_planned_swings(problem) -> None:
     spec, start, goal = problem
     start, goal = np.array(start), np.array(goal)
@@ -460,6 +547,134 @@ def test_eq27_along_planned_swings(problem) -> None:
             continue
         err, size = got
         note(f"swing {which}: Eq. 27 off by {err:.2e} on ln ẋ² (|∫2a| up to {size:.2f})")
-        assert err <= 2e-5 * (1.0 + size)
+        assert err <= EQ27_TOL * (1.0 + size)
         checked += 1
     assume(checked > 0)
+
+
+def test_eq27_fails_with_the_misprinted_formula(paper_plan) -> None:
+    """The check of property 3 can fail: on the paper's plan (Fig. 5) Eq. 27 holds with the
+    errata's d²θ_pd/dx_a² and is far off with the formula as printed."""
+    robot = paper_plan.robot
+    for which in ("a", "b"):
+        good = eq27_check(robot, paper_plan, which)
+        bad = eq27_check(robot, paper_plan, which, misprint=True)
+        assert good is not None and bad is not None
+        assert good[0] <= EQ27_TOL * (1.0 + good[1])
+        assert bad[0] > 100 * EQ27_TOL * (1.0 + bad[1]), (which, good, bad)
+
+
+# ----------------------------------------------------------------------------- regressions
+
+#: Found by property 1 on its first run (before the planner checked its plans, f673aac): a
+#: three-joint arm with the passive joint in the middle and a short, light last link. Its
+#: time-optimal plan (3.8 s) is open-loop unstable: along Swing B the linearised dynamics of
+#: the torque replay have eigenvalues up to +39 /s (∫ ≈ 22, a factor e²² on any error), and
+#: the independent simulation ends 140 rad from the goal. The planner returned that plan.
+UNSTABLE_ARM = ArmSpec(
+    lengths=(0.49183869217932696, 0.4766365211423671, 0.19226687292044098),
+    masses=(2.91574120603008, 0.781889467945531, 1.618132845326766),
+    coms=(0.24514766423095527, 0.3569881433165423, 0.043128788877087806),
+    inertias=(0.045119666303331, 0.01894668637830389, 0.0015927057283710508),
+    kinds=("continuous",) * 3, passive=1, gravity=False)
+UNSTABLE_START = (-1.6553015475106152, -0.21951279189793915, 2.392995275360833)
+UNSTABLE_GOAL = (1.6396570322488255, 2.0670452526993746, 1.6403497589048923)
+#: An intermediate posture for the same problem whose plan (8.39 s) passes the check.
+UNSTABLE_GOOD_MID = (1.026808429319436, 1.8725927538862006)
+
+
+def test_regression_unstable_plan_is_not_returned() -> None:
+    robot = UNSTABLE_ARM.load()
+    try:
+        plan = nonholo.plan(robot, UNSTABLE_START, UNSTABLE_GOAL)
+    except NoPlanError as exc:
+        assert "its own check" in str(exc) or "sign condition" in str(exc), exc
+        return
+    c = plan.check
+    assert c.final_error <= FINAL_ERROR and c.final_rate <= FINAL_RATE, c
+    err, rate = accurate_end(plan)
+    assert err <= 2 * FINAL_ERROR and rate <= 2 * FINAL_RATE
+
+
+def test_regression_unstable_problem_has_a_verified_plan() -> None:
+    """The same problem is solvable: the posture UNSTABLE_GOOD_MID (one of the 400 random
+    postures tried, feasible by the sign condition) gives a sound plan that passes the check
+    and an accurate re-simulation. (Built from the planner's internals, Problem.evaluate and
+    Plan._build, since the search cannot be told where to look.)"""
+    from nonholo.limits import make_limits
+    from nonholo.planner import Plan, Problem, SearchReport
+
+    robot = UNSTABLE_ARM.load()
+    start, goal = np.array(UNSTABLE_START), np.array(UNSTABLE_GOAL)
+    problem = Problem(robot, start, goal, make_limits(robot, 4 * math.pi), RK4(128))
+    mid = np.array(UNSTABLE_GOOD_MID)
+    conn, path_a, path_b = problem.evaluate(mid[None], table=True)
+    assert conn.ok[0]
+    report = SearchReport(method="given", candidates=1, feasible=1,
+                          best_grid_total=float(conn.total[0]),
+                          refined_total=float(conn.total[0]), evaluations=0)
+    plan = Plan._build(problem, mid, conn, path_a, path_b, report)
+    check_plan_is_sound(robot, plan, start, goal, 4 * math.pi)
+    c = plan.verify()
+    assert c.final_error <= FINAL_ERROR and c.final_rate <= FINAL_RATE, c
+    err, rate = accurate_end(plan)
+    assert err <= FINAL_ERROR and rate <= FINAL_RATE, (err, rate)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "BUG: planner._finish verifies only the time-optimal plan and, when it fails its check, "
+    "raises NoPlanError ('fails its own check ... try more integrator steps') instead of "
+    "trying the next feasible postures; this goal has verified plans "
+    "(test_regression_unstable_problem_has_a_verified_plan), and more steps cannot help an "
+    "open-loop instability of e^22"))
+def test_regression_solvable_goal_is_not_refused() -> None:
+    robot = UNSTABLE_ARM.load()
+    plan = nonholo.plan(robot, UNSTABLE_START, UNSTABLE_GOAL)
+    assert plan.check.final_error <= FINAL_ERROR
+
+
+#: A three-joint arm (passive joint in the middle) whose plan is sensitive to the torques'
+#: replay (a start error grows about 5e4-fold): with refine=False, 64 candidates and RK4 at
+#: 1024 steps the planner's plan is accurate (an accurate re-simulation ends 1.4e-6 rad from
+#: the goal) but the check's own simulation (DOP853 at rtol = atol = 1e-11) is off by about
+#: 5e-5 rad, of the order of the 1e-4 rad it judges by; which side of the threshold it lands on
+#: changes with round-off (measured at f673aac: 5.1e-4 at 1024 steps, 1.1e-4 at 2048; at
+#: e4e149e: 5.4e-5 at 1024, 1.1e-4 at 2048, the plan then refused though accurate to 6e-7).
+SENSITIVE_ARM = ArmSpec(
+    lengths=(0.30861004885296706, 0.22358727963023647, 0.25822256842097147),
+    masses=(2.834615725453325, 0.7633689620290605, 2.9670129234165943),
+    coms=(0.20213449524168725, 0.09298372401065126, 0.1510364857396505),
+    inertias=(0.019927483421528433, 0.0028197974501271714, 0.01824792613560894),
+    kinds=("continuous",) * 3, passive=1, gravity=False)
+SENSITIVE_START = (-0.040391080111737754, 2.9631402222586907, -1.3479617223735876)
+SENSITIVE_GOAL = (1.5595994334482732, -0.3594680053165016, -1.8266410815424987)
+SENSITIVE_SETTINGS = {"candidates": 64, "refine": False, "integrator": RK4(1024)}
+
+
+@pytest.fixture(scope="module")
+def sensitive_plan() -> nonholo.Plan:
+    robot = SENSITIVE_ARM.load()
+    return nonholo.plan(robot, SENSITIVE_START, SENSITIVE_GOAL, verify=False,
+                        **SENSITIVE_SETTINGS)
+
+
+def test_regression_sensitive_plan_is_accurate(sensitive_plan) -> None:
+    plan = sensitive_plan
+    check_plan_is_sound(plan.robot, plan, np.array(SENSITIVE_START), np.array(SENSITIVE_GOAL),
+                        4 * math.pi)
+    err, rate = accurate_end(plan)
+    assert err <= 0.2 * FINAL_ERROR and rate <= 0.2 * FINAL_RATE, (err, rate)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "BUG: Plan.verify simulates with simulate_open_loop's fixed rtol = atol = 1e-11, too loose "
+    "for sensitive plans: its own error (5e-5 rad here) is of the order of the 1e-4 rad "
+    "threshold plan() refuses by, so the verdict on an accurate plan (1.4e-6 rad) is "
+    "round-off luck, and the refusal's advice (more integrator steps) cannot help"))
+def test_regression_check_is_accurate_well_below_its_threshold(sensitive_plan) -> None:
+    """The check decides whether plan() returns a plan: its simulation must be accurate to a
+    tenth of the thresholds, so that its own error cannot flip the verdict."""
+    c = sensitive_plan.verify()
+    err, rate = accurate_end(sensitive_plan)
+    assert abs(c.final_error - err) <= 0.1 * FINAL_ERROR, (c, err)
+    assert abs(c.final_rate - rate) <= 0.1 * FINAL_RATE, (c, rate)

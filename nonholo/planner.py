@@ -18,6 +18,7 @@ in one batch.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field, fields
 from typing import Any
 
@@ -785,7 +786,7 @@ def plan(
                                  found.ends.path_a.rows(slice(i, i + 1)),
                                  found.ends.path_b.rows(slice(i, i + 1)), report,
                                  found.profiles)
-            return _finish(result, verify)
+            return _finish(result, verify, problem, _grid_candidates(problem, span, step))
         # Nothing found by the cheap search (rare): the exhaustive one decides.
         problem.search_integrator, coarse, refine = None, False, False
     if na == 1:
@@ -850,37 +851,70 @@ def plan(
                                   refined_total=float(conn.total[0]),
                                   evaluations=problem.evaluations)
             result = Plan._build(problem, mid, conn, path_a, path_b, report, chosen)
-            return _finish(result, verify)
+            return _finish(result, verify, problem, cands)
     conn, path_a, path_b = problem.evaluate(best[None], table=True)
     report = SearchReport(method=method, candidates=len(cands), feasible=feasible,
                           best_grid_total=best_total, refined_total=float(conn.total[0]),
                           evaluations=problem.evaluations)
     result = Plan._build(problem, best, conn, path_a, path_b, report)
-    return _finish(result, verify)
+    return _finish(result, verify, problem, cands)
 
 
 #: A plan whose independent simulation ends farther than this from the goal (rad), or turning
 #: faster than CHECK_RATE (rad/s), is refused rather than returned.
 CHECK_ERROR = 1e-4
 CHECK_RATE = 1e-3
+#: The most samples a plan's check takes along the plan (residual; simulation output).
+CHECK_SAMPLES = 200_000
+#: How far (rad) another posture must be from one whose plan failed its check to be tried.
+_RETRY_APART = 0.05
 
 
-def _finish(result: Plan, verify: bool) -> Plan:
-    """Verify the plan (when asked) and refuse it when its own check fails: never a silently
-    wrong plan."""
+def _passes(c: Check) -> bool:
+    return c.final_error <= CHECK_ERROR and c.final_rate <= CHECK_RATE
+
+
+#: Other postures tried, best first, when the plan found fails its own check.
+CHECK_RETRIES = 6
+
+
+def _finish(result: Plan, verify: bool, problem: Problem, candidates: np.ndarray) -> Plan:
+    """Verify the plan (when asked). When its own check fails (an open-loop unstable or
+    sensitive motion, or too coarse an integrator), try the search's other candidate postures,
+    integrated in full and best first, away from those that failed: the first verified one is
+    the plan. If none passes, refuse: never a silently wrong plan."""
     if not verify:
         return result
-    c = result.verify()
-    if not (c.final_error <= CHECK_ERROR and c.final_rate <= CHECK_RATE):
-        d = result.durations
-        raise NoPlanError(
-            f"the plan found fails its own check: the independent simulation ends "
-            f"{c.final_error:.2g} rad from the goal and turning at {c.final_rate:.2g} rad/s "
-            f"(allowed {CHECK_ERROR:g} rad, {CHECK_RATE:g} rad/s) after {d.total:.4g} s, "
-            f"{d.free:.4g} s of it free rotation, which magnifies the integrator's error; try "
-            "more integrator steps (--steps), or another goal"
-        )
-    return result
+    first = result.verify()
+    if _passes(first):
+        return result
+    failed = [result.intermediate]
+    cands = np.atleast_2d(candidates)
+    if cands.size:
+        conn, path_a, path_b = problem.evaluate(cands, table=True)
+        for i in np.argsort(conn.total)[: 8 * CHECK_RETRIES]:
+            if len(failed) > CHECK_RETRIES or not np.isfinite(conn.total[i]):
+                break
+            if min(np.linalg.norm(cands[i] - f) for f in failed) < _RETRY_APART:
+                continue
+            alt = Plan._build(problem, cands[i], _take(conn, int(i)),
+                              path_a.rows(slice(i, i + 1)), path_b.rows(slice(i, i + 1)),
+                              dataclasses.replace(result.search,
+                                                  method=result.search.method + "; the best "
+                                                  "plans failed their check, the next passed",
+                                                  refined_total=float(conn.total[i])))
+            if _passes(alt.verify()):
+                return alt
+            failed.append(cands[i])
+    d = result.durations
+    raise NoPlanError(
+        f"the plan found fails its own check: the independent simulation ends "
+        f"{first.final_error:.2g} rad from the goal and turning at {first.final_rate:.2g} rad/s "
+        f"(allowed {CHECK_ERROR:g} rad, {CHECK_RATE:g} rad/s) after {d.total:.4g} s, "
+        f"{d.free:.4g} s of it free rotation, and {len(failed) - 1} other postures failed too: "
+        "the motion is open-loop unstable or too sensitive, or the integrator too coarse; try "
+        "more integrator steps (--steps), a free-rotation margin (--min-free), or another goal"
+    )
 
 
 def _spline(path: PassivePath) -> PPoly:
@@ -1066,8 +1100,10 @@ class Plan:
         return self.sample(t)
 
     def passive_residual(self, points_per_second: float = 2000.0) -> float:
-        """max |τ_p| (N m) by RNEA on the planned θ, θ̇, θ̈ along a dense sampling."""
-        smp = self.sample_rate(points_per_second)
+        """max |τ_p| (N m) by RNEA on the planned θ, θ̇, θ̈ along a dense sampling (at most
+        :data:`CHECK_SAMPLES` points: a motion of hours is checked as densely in s)."""
+        T = self.durations.total
+        smp = self.sample_rate(min(points_per_second, CHECK_SAMPLES / max(T, 1e-12)))
         tau = self.robot.rnea(smp.q, smp.dq, smp.ddq)
         return float(np.abs(tau[:, self.robot.p]).max())
 
@@ -1075,13 +1111,18 @@ class Plan:
         """Compute and store :class:`Check` (residual and an independent simulation)."""
         from .simulate import simulate_open_loop
 
-        sim = simulate_open_loop(self)
-        err = np.abs(sim.q[-1] - self.goal_unwrapped)
-        self.check = Check(
-            residual_max=self.passive_residual(),
-            final_error=float(err.max()),
-            final_rate=float(np.abs(sim.dq[-1]).max()),
-        )
+        def end(**kw: float) -> tuple[float, float]:
+            sim = simulate_open_loop(self, **kw)
+            return (float(np.abs(sim.q[-1] - self.goal_unwrapped).max()),
+                    float(np.abs(sim.dq[-1]).max()))
+
+        err, rate = end()
+        if err > 0.1 * CHECK_ERROR or rate > 0.1 * CHECK_RATE:
+            # Near the thresholds, the simulation's own error must not decide the verdict
+            # (a sensitive arm amplifies it): redo it 100 times tighter, torques at 16 kHz.
+            err, rate = end(rtol=1e-13, atol=1e-13, torque_rate=16000.0)
+        self.check = Check(residual_max=self.passive_residual(), final_error=err,
+                           final_rate=rate)
         return self.check
 
     def summary(self) -> dict[str, Any]:

@@ -21,7 +21,10 @@ from scipy.interpolate import CubicSpline
 
 from .errors import InputError
 from .model import UnderactuatedRobot
-from .planner import TWO_PI, Samples
+from .planner import CHECK_SAMPLES, TWO_PI, Samples
+
+#: The most knots of a torque spline per piece of a plan.
+TORQUE_KNOTS = 100_000
 
 if TYPE_CHECKING:
     from .feedback import Gains
@@ -35,7 +38,8 @@ def torque_splines(plan: Plan, torque_rate: float = 4000.0) -> list[CubicSpline]
     bounds = plan.breaks()
     out = []
     for lo, hi in zip(bounds[:-1], bounds[1:]):
-        m = max(int(np.ceil((hi - lo) * torque_rate)), 4) + 1
+        # At most TORQUE_KNOTS knots a piece: the torques of a motion of hours vary slowly.
+        m = min(max(int(np.ceil((hi - lo) * torque_rate)), 4), TORQUE_KNOTS) + 1
         t = np.linspace(lo, hi, m)
         smp = plan.sample(t)
         # At a break, sample the side of the piece itself (the right limit at its start, the
@@ -77,6 +81,7 @@ def simulate_open_loop(
         return np.concatenate([dq, robot.forward_dynamics(q, dq, current[0](t))])
 
     T = d.total
+    rate = min(rate, CHECK_SAMPLES / max(T, 1e-12))  # a motion of hours: fewer outputs
     m = int(np.floor(T * rate + 1e-9)) + 1
     t_out = np.arange(m) / rate
     if t_out[-1] < T:

@@ -739,11 +739,6 @@ def test_eq21_with_an_exactly_singular_coefficient(paper_plan, monkeypatch,
     assert np.all(np.isfinite(tau)), tau
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: a tiny but valid acceleration limit makes a plan last 92000 s, and Plan.verify "
-    "(sample_rate(2000) for the residual, torque splines at 4 kHz, the simulation's 1 kHz "
-    "output) allocates memory in proportion to the duration: MemoryError and a traceback "
-    "(exit 1) under a 2 GB limit, gigabytes and minutes without one"))
 def test_a_plan_lasting_a_day_is_refused_or_returned_not_a_memory_error(tmp_path) -> None:
     """`nonholo plan --max-acc 1e-8`: positive and finite, so accepted; the plan lasts about
     a day. In a real process limited to 2 GB of address space: a plan or a one-line refusal

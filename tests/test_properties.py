@@ -621,12 +621,6 @@ def test_regression_unstable_problem_has_a_verified_plan() -> None:
     assert err <= FINAL_ERROR and rate <= FINAL_RATE, (err, rate)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: planner._finish verifies only the time-optimal plan and, when it fails its check, "
-    "raises NoPlanError ('fails its own check ... try more integrator steps') instead of "
-    "trying the next feasible postures; this goal has verified plans "
-    "(test_regression_unstable_problem_has_a_verified_plan), and more steps cannot help an "
-    "open-loop instability of e^22"))
 def test_regression_solvable_goal_is_not_refused() -> None:
     robot = UNSTABLE_ARM.load()
     plan = nonholo.plan(robot, UNSTABLE_START, UNSTABLE_GOAL)
@@ -666,11 +660,6 @@ def test_regression_sensitive_plan_is_accurate(sensitive_plan) -> None:
     assert err <= 0.2 * FINAL_ERROR and rate <= 0.2 * FINAL_RATE, (err, rate)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: Plan.verify simulates with simulate_open_loop's fixed rtol = atol = 1e-11, too loose "
-    "for sensitive plans: its own error (5e-5 rad here) is of the order of the 1e-4 rad "
-    "threshold plan() refuses by, so the verdict on an accurate plan (1.4e-6 rad) is "
-    "round-off luck, and the refusal's advice (more integrator steps) cannot help"))
 def test_regression_check_is_accurate_well_below_its_threshold(sensitive_plan) -> None:
     """The check decides whether plan() returns a plan: its simulation must be accurate to a
     tenth of the thresholds, so that its own error cannot flip the verdict."""

@@ -729,6 +729,9 @@ def plan(
                 raise InputError(f"the {pr.name} profile's jerk is unbounded, so no plan meets "
                                  "a jerk limit: use the trapezoid profile (--profile trapezoid)")
     if optimize_profiles:
+        if not refine:
+            raise InputError("optimize_profiles needs the fast search: drop refine=False "
+                             "(--search grid)")
         if family is Cycloid:
             family = Trapezoid if max_jerk is not None else BangBang
             profiles = (family(), family())
@@ -814,44 +817,43 @@ def plan(
         best, t_nd = _refine_nd(problem, cands[k], totals[k], 0.125 * span, seed=seed,
                                 coarse=coarse)
         best, _ = _polish_scipy(problem, best, t_nd, 1e-2, coarse)
-        if coarse:
-            # Re-rank at full accuracy, in one batch: the refined posture and the best
-            # candidates; the plan is built from the best of them.
-            fin = np.concatenate([best[None], cands[order[: min(finalists, feasible)]]])
-            e = problem.ends(fin, table=True)
-            fin_conn = problem.connect(e)
-            j = int(np.argmin(fin_conn.total))
-            if not np.isfinite(fin_conn.total[j]):
-                raise NoPlanError(
-                    f"the candidates of the search ({method}) fail the sign condition when "
-                    "integrated accurately; try a finer --steps or another goal"
-                )
-            mid, conn = fin[j], _take(fin_conn, j)
-            path_a, path_b = e.path_a.rows(slice(j, j + 1)), e.path_b.rows(slice(j, j + 1))
-            chosen = problem.profiles
-            if optimize_profiles:
-                # The profiles' parameters (and the cycloid) ranked at the posture found and
-                # at the cycloid's own optimum, which may lie elsewhere.
-                base = plan(robot, start, goal, max_acc=max_acc, torque_limits=torque_limits,
-                            velocity_limits=velocity_limits, integrator=integrator,
-                            span=span, step=step, candidates=candidates, seed=seed,
-                            starts=starts, search_steps=search_steps, finalists=finalists,
-                            batched=batched, min_free=min_free, threads=threads,
-                            max_jerk=max_jerk, verify=False)
-                for at in (mid, base.intermediate):
-                    pa, pb = _optimise_profiles_at(problem, at, family, problem.profiles)
-                    (e2,) = problem.ends_many([(at[None], pa, pb)], table=True)
-                    c2 = problem.connect(e2)
-                    if c2.total[0] < conn.total[0]:
-                        mid, conn, path_a, path_b, chosen = (at, c2, e2.path_a, e2.path_b,
-                                                             (pa, pb))
-                method += f", then {family.__name__} profiles ranked at the best postures"
-            report = SearchReport(method=method, candidates=len(cands), feasible=feasible,
-                                  best_grid_total=float(np.min(fin_conn.total[1:])),
-                                  refined_total=float(conn.total[0]),
-                                  evaluations=problem.evaluations)
-            result = Plan._build(problem, mid, conn, path_a, path_b, report, chosen)
-            return _finish(result, verify, problem, cands)
+        # Re-rank at full accuracy, in one batch: the refined posture and the best
+        # candidates; the plan is built from the best of them.
+        fin = np.concatenate([best[None], cands[order[: min(finalists, feasible)]]])
+        e = problem.ends(fin, table=True)
+        fin_conn = problem.connect(e)
+        j = int(np.argmin(fin_conn.total))
+        if not np.isfinite(fin_conn.total[j]):
+            raise NoPlanError(
+                f"the candidates of the search ({method}) fail the sign condition when "
+                "integrated accurately; try a finer --steps or another goal"
+            )
+        mid, conn = fin[j], _take(fin_conn, j)
+        path_a, path_b = e.path_a.rows(slice(j, j + 1)), e.path_b.rows(slice(j, j + 1))
+        chosen = problem.profiles
+        if optimize_profiles:
+            # The profiles' parameters (and the cycloid) ranked at the posture found and
+            # at the cycloid's own optimum, which may lie elsewhere.
+            base = plan(robot, start, goal, max_acc=max_acc, torque_limits=torque_limits,
+                        velocity_limits=velocity_limits, integrator=integrator,
+                        span=span, step=step, candidates=candidates, seed=seed,
+                        starts=starts, search_steps=search_steps, finalists=finalists,
+                        batched=batched, min_free=min_free, threads=threads,
+                        max_jerk=max_jerk, verify=False)
+            for at in (mid, base.intermediate):
+                pa, pb = _optimise_profiles_at(problem, at, family, problem.profiles)
+                (e2,) = problem.ends_many([(at[None], pa, pb)], table=True)
+                c2 = problem.connect(e2)
+                if c2.total[0] < conn.total[0]:
+                    mid, conn, path_a, path_b, chosen = (at, c2, e2.path_a, e2.path_b,
+                                                         (pa, pb))
+            method += f", then {family.__name__} profiles ranked at the best postures"
+        report = SearchReport(method=method, candidates=len(cands), feasible=feasible,
+                              best_grid_total=float(np.min(fin_conn.total[1:])),
+                              refined_total=float(conn.total[0]),
+                              evaluations=problem.evaluations)
+        result = Plan._build(problem, mid, conn, path_a, path_b, report, chosen)
+        return _finish(result, verify, problem, cands)
     conn, path_a, path_b = problem.evaluate(best[None], table=True)
     report = SearchReport(method=method, candidates=len(cands), feasible=feasible,
                           best_grid_total=best_total, refined_total=float(conn.total[0]),

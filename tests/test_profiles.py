@@ -155,3 +155,8 @@ def test_optimized_profiles_are_never_worse_than_the_cycloid_on_fig4_goals(plana
             opt = nonholo.plan(planar_2r, [0, 0], [a, b], optimize_profiles=True, **kw)
             assert opt.durations.total <= cyc.durations.total + 1e-9, (a, b)
             assert opt.durations.total < 1e3
+
+
+def test_optimize_profiles_with_the_exhaustive_search_is_refused(planar_2r):
+    with pytest.raises(InputError, match="fast search"):
+        nonholo.plan(planar_2r, PAPER_START, PAPER_GOAL, optimize_profiles=True, refine=False)

@@ -425,9 +425,10 @@ def integrate_swings(robot: UnderactuatedRobot, jobs: list[SwingJob], *,
                      threads: int = 1) -> list[PassivePath]:
     """Integrate several batches of swings (:class:`SwingJob`); with the batched RK4 all of
     them share each stage's Pinocchio call (Swing A and Swing B of a search together)."""
-    jobs = [SwingJob(_as_batch(j.swing), np.broadcast_to(
-        np.asarray(j.theta_rest, dtype=float), (_as_batch(j.swing).start.shape[0],)).copy(),
-        j.backward) for j in jobs]
+    swings = [_as_batch(j.swing) for j in jobs]
+    jobs = [SwingJob(sw, np.broadcast_to(np.asarray(j.theta_rest, dtype=float),
+                                         (sw.start.shape[0],)).copy(), j.backward)
+            for sw, j in zip(swings, jobs)]
     if not (batched and isinstance(integrator, RK4)):
         return [integrate_swing(robot, j.swing, j.theta_rest, backward=j.backward,
                                 integrator=integrator, table=table, batched=batched,

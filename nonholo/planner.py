@@ -457,7 +457,7 @@ def _search_1d(problem: Problem, span: float, step: float, node_step: float,
                   for i in _local_minima(total[ga, gb])[:minima]]
     picks: dict[tuple[int, int], list[float]] = {}
     for _, ga, gb, i in sorted(minima_all)[:minima]:
-        row_t, row_w, row_h = total[ga, gb], omega[ga, gb], ahead[ga, gb]
+        row_w, row_h = omega[ga, gb], ahead[ga, gb]
         pick = picks.setdefault((ga, gb), [])
         pick.append(fine[i])
         at_edge = False
@@ -491,23 +491,6 @@ def _search_1d(problem: Problem, span: float, step: float, node_step: float,
                      feasible=feasible,
                      grid_total=float(np.min(total[..., on_grid], initial=np.inf)),
                      profiles=(variants[keys[gi][0]][0], variants[keys[gi][1]][1]))
-
-
-def _refine_1d(problem: Problem, best: np.ndarray, best_total: float, step: float,
-               rounds: int = 4, points: int = 16, coarse: bool = False
-               ) -> tuple[np.ndarray, float]:
-    """Zoom in around the best grid posture: each round a batch of ``points`` candidates
-    in [θ − w, θ + w], w shrinking ×(points/2) per round. Never returns a worse posture."""
-    centre, total, width = best.copy(), best_total, step
-    for _ in range(rounds):
-        offs = np.linspace(-width, width, points)
-        cands = centre[None, :] + offs[:, None]
-        totals = problem.total(cands, coarse)
-        i = int(np.argmin(totals))
-        if totals[i] < total:
-            centre, total = cands[i], float(totals[i])
-        width = 2.0 * width / (points - 1)
-    return centre, total
 
 
 def _refine_nd(problem: Problem, starts: np.ndarray, start_totals: np.ndarray, step: float,

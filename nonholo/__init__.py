@@ -25,7 +25,7 @@ from .errors import (
 from .integrate import RK4, Adaptive, integrate_swing
 from .model import Blocks, UnderactuatedRobot
 from .planner import PAPER_MAX_ACC, Check, Durations, Plan, Samples, plan
-from .profiles import CYCLOID, Cycloid, Profile
+from .profiles import CYCLOID, BangBang, Cycloid, Profile, Trapezoid, make_profile
 from .robots import bundled_robots, load, load_urdf
 from .simulate import simulate_open_loop
 from .swing import ReducedConstraint, Swing, reduced_constraint
@@ -33,10 +33,11 @@ from .swing import ReducedConstraint, Swing, reduced_constraint
 __version__ = "0.1.0"
 
 __all__ = [
-    "Adaptive", "Blocks", "CYCLOID", "Check", "Cycloid", "Durations", "GravityOnPassiveError",
+    "Adaptive", "BangBang", "Blocks", "CYCLOID", "Check", "Cycloid", "Durations", "GravityOnPassiveError",
     "InputError", "IntegrableConstraintError", "NoPlanError", "NonholoError", "NotRevoluteError",
     "PAPER_MAX_ACC", "PassiveJointError", "Plan", "Profile", "RK4", "ReducedConstraint",
-    "RobotLoadError", "Samples", "Swing", "UnderactuatedRobot", "UnsupportedRobotError",
-    "bundled_robots", "integrate_swing", "load", "load_urdf", "plan", "reduced_constraint",
+    "RobotLoadError", "Samples", "Swing", "Trapezoid", "UnderactuatedRobot",
+    "UnsupportedRobotError", "bundled_robots", "integrate_swing", "load", "load_urdf",
+    "make_profile", "plan", "reduced_constraint",
     "simulate_open_loop", "__version__",
 ]

@@ -40,7 +40,7 @@ class PlanArrays:
     ddq: np.ndarray
     tau: np.ndarray
     phase: np.ndarray
-    s: np.ndarray  # nodes of both s-tables
+    s: np.ndarray  # nodes of Swing A's s-table (and of Swing B's, unless ``s_b`` says)
     table_a: np.ndarray  # (2, m): θ_p(s), dθ_p/ds of Swing A (κ = 1)
     table_b: np.ndarray  # (2, m): the same for Swing B, shifted by 2π·turns
     active_a: np.ndarray  # (2, m, n-1): θ_a(s), dθ_a/ds of Swing A
@@ -48,21 +48,22 @@ class PlanArrays:
     kappa: np.ndarray  # (κ_A, κ_B)
     durations: np.ndarray  # (swing A, free, swing B)
     points: np.ndarray  # (m, k, 3): positions of the joints and the passive link's tip
+    #: Nodes of Swing B's s-table: profiles with kinks put theirs elsewhere (older files: ``s``).
+    s_b: np.ndarray | None = None
 
     @classmethod
     def from_plan(cls, plan: Plan, rate: float = 1000.0) -> PlanArrays:
         r = plan.robot
         smp = plan.sample_rate(rate)
-        s = plan.path_a.s
         shift = 2 * np.pi * plan.turns
         act = []
-        for sw in (plan.swing_a, plan.swing_b):
+        for sw, s in ((plan.swing_a, plan.path_a.s), (plan.swing_b, plan.path_b.s)):
             f, df = sw.profile.f(s), sw.profile.df(s)
             act.append(np.stack([sw.start + np.outer(f, sw.delta), np.outer(df, sw.delta)]))
         d = plan.durations
         return cls(
             joints=list(r.joint_names), passive=r.p, t=smp.t, q=smp.q, dq=smp.dq, ddq=smp.ddq,
-            tau=smp.tau, phase=smp.phase, s=s,
+            tau=smp.tau, phase=smp.phase, s=plan.path_a.s, s_b=plan.path_b.s,
             table_a=np.stack([plan.path_a.theta[0], plan.path_a.dtheta[0]]),
             table_b=np.stack([plan.path_b.theta[0] + shift, plan.path_b.dtheta[0]]),
             active_a=act[0], active_b=act[1],
@@ -73,7 +74,8 @@ class PlanArrays:
 
     def arrays(self) -> dict[str, np.ndarray]:
         """Everything but ``joints``, for ``np.savez``."""
-        return {k: np.asarray(v) for k, v in self.__dict__.items() if k != "joints"}
+        return {k: np.asarray(v) for k, v in self.__dict__.items()
+                if k != "joints" and v is not None}
 
     @classmethod
     def load(cls, path: str | Path) -> PlanArrays:
@@ -88,6 +90,7 @@ class PlanArrays:
             raise InputError(f"{path} is not a plan file written by 'nonholo plan --out "
                              f"FILE.npz' ({exc})") from exc
         fields = [f for f in cls.__dataclass_fields__ if f != "joints"]
+        data.setdefault("s_b", data.get("s"))  # written before Swing B had its own nodes
         missing = [f for f in fields if f not in data]
         if missing:
             raise InputError(f"{path} lacks {', '.join(missing)}: write it with "

@@ -82,3 +82,23 @@ def test_cli_plan_file_to_figures_and_fig7(tmp_path, paper_plan, capsys):
     assert main(["plot", str(tmp_path / "missing.npz"), "--out", str(fig7)]) == 2
     err = capsys.readouterr().err
     assert "png or .svg" in err and "not found" in err
+
+
+def test_swings_with_different_profiles_keep_their_own_nodes(planar_2r, tmp_path):
+    """Bang-bang swings switching at different σ have their nodes at different s (a node on
+    each kink): the plan file keeps both node sets, and each swing's active arrays are
+    taken at its own nodes, point for point with its passive table."""
+    from nonholo import BangBang, plan
+
+    p = plan(planar_2r, [0, 0], [0.524, 1.571], profile=(BangBang(0.3), BangBang(0.6)),
+             verify=False)
+    assert not np.array_equal(p.path_a.s, p.path_b.s)
+    arr = plots.PlanArrays.from_plan(p)
+    np.savez(tmp_path / "p.npz", joints=np.array(arr.joints), **arr.arrays())
+    back = plots.PlanArrays.load(tmp_path / "p.npz")
+    np.testing.assert_array_equal(back.s, p.path_a.s)
+    np.testing.assert_array_equal(back.s_b, p.path_b.s)
+    sw = p.swing_b
+    np.testing.assert_allclose(back.active_b[0][:, 0],
+                               sw.start[0] + sw.profile.f(p.path_b.s) * sw.delta[0])
+    assert back.active_b.shape[1] == back.table_b.shape[1]

@@ -60,8 +60,8 @@ class Limits:
         return bool(np.isfinite(self.lower).any() or np.isfinite(self.upper).any())
 
 
-def _vector(value: object, size: int, what: str, names: list[str], finite: bool = False
-            ) -> np.ndarray:
+def _vector(value: object, size: int, what: str, names: list[str], finite: bool = False,
+            per: str = "active joint") -> np.ndarray:
     try:
         arr = np.asarray(value, dtype=float).reshape(-1)
     except (TypeError, ValueError) as exc:
@@ -69,9 +69,8 @@ def _vector(value: object, size: int, what: str, names: list[str], finite: bool 
     if arr.size == 1:
         arr = np.full(size, float(arr[0]))
     if arr.size != size:
-        which = "joint, the passive one included" if "velocity" in what else "active joint"
         raise InputError(
-            f"give one {what} or one per {which} ({size}: {', '.join(names)}), got {arr.size}"
+            f"give one {what} or one per {per} ({size}: {', '.join(names)}), got {arr.size}"
         )
     if np.any(np.isnan(arr)) or np.any(arr <= 0) or (finite and not np.all(np.isfinite(arr))):
         raise InputError(
@@ -111,7 +110,8 @@ def make_limits(
     elif velocity_limits is None:
         velocity = np.full(robot.n, np.inf)
     else:
-        velocity = _vector(velocity_limits, robot.n, "velocity limit", robot.joint_names)
+        velocity = _vector(velocity_limits, robot.n, "velocity limit", robot.joint_names,
+                           per="joint, the passive one included")
     jerk = (np.full(na, np.inf) if jerk_limits is None
             else _vector(jerk_limits, na, "jerk limit", names))
     return Limits(acceleration=acc, velocity=velocity, torque=torque,

@@ -15,7 +15,7 @@ import statistics
 import time
 
 import nonholo
-from nonholo.cli import PAPER_GOAL, PAPER_START
+from nonholo.constants import PAPER_GOAL, PAPER_START
 
 
 def main() -> None:
@@ -33,10 +33,10 @@ def main() -> None:
         times = []
         for _ in range(args.repeat):
             t0 = time.perf_counter()
-            p = nonholo.plan(arm, PAPER_START, PAPER_GOAL, integrator=integ, refine=False,
-                             verify=False)
+            p = nonholo.plan(arm, PAPER_START, PAPER_GOAL, integrator=integ, verify=False,
+                             search_options=nonholo.SearchOptions(mode="grid"))
             times.append(time.perf_counter() - t0)
-        c = p.verify()
+        c = nonholo.verify(p)
         print(f"  {name:<20}{statistics.median(times):>9.3f}{p.durations.total:>12.6f}"
               f"{c.final_error:>17.2e}{p.search.evaluations:>12d}")
 

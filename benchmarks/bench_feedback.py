@@ -12,7 +12,7 @@ from __future__ import annotations
 import time
 
 import nonholo
-from nonholo.cli import PAPER_GOAL, PAPER_START
+from nonholo.constants import PAPER_GOAL, PAPER_START
 from nonholo.feedback import Gains
 from nonholo.simulate import simulate
 

@@ -30,7 +30,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
-    print(f"median of {args.repeat} plans (s), RK4 {nonholo.planner.DEFAULT_STEPS}, default search:")
+    print(f"median of {args.repeat} plans (s), RK4 {nonholo.constants.DEFAULT_STEPS}, default search:")
     print(f"  {'robot':<10}{'joints':>7}{'plan s':>9}{'check s':>9}{'total s':>9}"
           f"{'feasible':>10}{'Eq.8 evals':>12}")
     for name, kw, start, goal in CASES:
@@ -41,7 +41,7 @@ def main() -> None:
             p = nonholo.plan(arm, start, goal, verify=False)
             times.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
-        p.verify()
+        nonholo.verify(p)
         t_check = time.perf_counter() - t0
         print(f"  {name:<10}{arm.n:>7}{statistics.median(times):>9.3f}{t_check:>9.3f}"
               f"{p.durations.total:>9.3f}{p.search.feasible:>6}/{p.search.candidates:<4}"

@@ -19,7 +19,7 @@ import numpy as np
 from common import median_time
 
 import nonholo
-from nonholo.cli import PAPER_GOAL, PAPER_START
+from nonholo.constants import PAPER_GOAL, PAPER_START
 from nonholo.maps import RobotSpec, feasibility_map, parse_axis
 
 
@@ -46,7 +46,7 @@ def main() -> None:
     for name, kw in cases:
         t, p = median_time(lambda: nonholo.plan(arm, PAPER_START, PAPER_GOAL, verify=False, **kw),
                            args.repeat)
-        c = p.verify()
+        c = nonholo.verify(p)
         print(f"  {name:<34}{p.durations.total:>9.4f}{t:>9.3f}{c.final_error:>11.1e}  "
               f"{describe(p)}")
     print("n-DOF (planning, one run each):")
@@ -59,7 +59,7 @@ def main() -> None:
         t0 = time.perf_counter()
         opt = nonholo.plan(robot, s, g, optimize_profiles=True, verify=False)
         dt = time.perf_counter() - t0
-        c = opt.verify()
+        c = nonholo.verify(opt)
         print(f"  {name:<10} cycloid {base.durations.total:.4f} s, optimised "
               f"{opt.durations.total:.4f} s (ratio {opt.durations.total / base.durations.total:.3f}"
               f"; planned in {dt:.2f} s; final error {c.final_error:.1e} rad)  {describe(opt)}")

@@ -1,4 +1,4 @@
-"""Planning speed against the targets of issue 6, each figure beside a plain loop.
+"""Planning speed against its targets, each figure beside a plain loop.
 
 Run: python benchmarks/bench_speed.py [--repeat N] [--skip-map] [--plain-map]
 
@@ -29,8 +29,10 @@ import numpy as np
 from common import median_time
 
 import nonholo
-from nonholo.cli import PAPER_GOAL, PAPER_START
-from nonholo.maps import RobotSpec, feasibility_map, parse_axis
+from nonholo.constants import PAPER_GOAL, PAPER_START
+from nonholo.cli import parse_axis
+from nonholo.constants import DEFAULT_STEPS
+from nonholo.maps import RobotSpec, feasibility_map
 
 PLAIN_MAP = False
 UR5 = dict(robot="ur5", passive="elbow_joint", gravity=False)
@@ -38,11 +40,15 @@ UR5_START, UR5_GOAL = [0.0] * 6, [0.4, -0.3, 1.0, 0.2, -0.2, 0.1]
 
 
 def cold(arm: nonholo.UnderactuatedRobot, start: Any, goal: Any, **kw: Any):
-    """A plan with an empty Swing A cache (a fresh goal from a fresh start)."""
+    """A plan with an empty Swing A cache (a fresh goal from a fresh start: every plan() has
+    its own cache unless one is passed)."""
     def run() -> nonholo.Plan:
-        arm.swing_a_cache.clear()
         return nonholo.plan(arm, start, goal, verify=False, **kw)
     return run
+
+
+PLAIN = nonholo.RK4(DEFAULT_STEPS, kernel="plain")
+GRID = nonholo.SearchOptions(mode="grid")
 
 
 def same(a: nonholo.Plan, b: nonholo.Plan) -> bool:
@@ -54,7 +60,7 @@ def same(a: nonholo.Plan, b: nonholo.Plan) -> bool:
 def side_by_side(name: str, arm: nonholo.UnderactuatedRobot, start: Any, goal: Any,
                  repeat: int, plain_repeat: int, target: float | None, **kw: Any) -> None:
     t_b, p_b = median_time(cold(arm, start, goal, **kw), repeat)
-    t_p, p_p = median_time(cold(arm, start, goal, batched=False, **kw), plain_repeat)
+    t_p, p_p = median_time(cold(arm, start, goal, integrator=PLAIN, **kw), plain_repeat)
     aim = f"   target <= {target:g} s: {'met' if t_b <= target else 'MISSED'}" if target else ""
     print(f"{name}")
     print(f"  batched {t_b:9.4f} s  total {p_b.durations.total:.6f} s  "
@@ -77,10 +83,10 @@ def main() -> None:
     side_by_side("Fig. 5 plan, default (fast) search", arm, PAPER_START, PAPER_GOAL, R, 1,
                  0.05)
     t_1, p = median_time(cold(arm, PAPER_START, PAPER_GOAL), R)
-    t_v, _ = median_time(p.verify, 3)
+    t_v, _ = median_time(lambda: nonholo.verify(p), 3)
     print(f"  self-check (independent simulation + residual) {t_v:.4f} s")
     side_by_side("Fig. 5 goal, the paper's exhaustive search (--search grid, 360 candidates)",
-                 arm, PAPER_START, PAPER_GOAL, max(3, R // 3), 1, None, refine=False)
+                 arm, PAPER_START, PAPER_GOAL, max(3, R // 3), 1, None, search_options=GRID)
     ur5 = nonholo.load(**UR5)
     nonholo.plan(ur5, UR5_START, UR5_GOAL, verify=False)
     side_by_side("UR5 plan (elbow passive, gravity off), default search", ur5, UR5_START,
@@ -88,7 +94,8 @@ def main() -> None:
     if not args.skip_map:
         maps()
     # Threads last: once OpenMP has run 2 threads, its waiting threads slow this process down.
-    t_2, _ = median_time(cold(arm, PAPER_START, PAPER_GOAL, threads=2), R)
+    t_2, _ = median_time(cold(arm, PAPER_START, PAPER_GOAL,
+                              integrator=nonholo.RK4(DEFAULT_STEPS, threads=2)), R)
     print(f"Fig. 5 plan, threads per batched call: 1 {t_1:.4f} s, 2 {t_2:.4f} s "
           f"(ratio {t_1 / t_2:.2f})")
     if not args.skip_map:
@@ -104,9 +111,10 @@ def maps(threads: bool = False) -> None:
         ("1 process", dict(workers=1)),
     ]
     if threads:
-        runs = [("1 process, 2 threads per batched call", dict(workers=1, threads=2))]
+        runs = [("1 process, 2 threads per batched call",
+                 dict(workers=1, integrator=nonholo.RK4(DEFAULT_STEPS, threads=2)))]
     elif PLAIN_MAP:
-        runs.append(("2 processes, plain loop", dict(workers=2, batched=False)))
+        runs.append(("2 processes, plain loop", dict(workers=2, integrator=PLAIN)))
     print("Fig. 4 map (324 goals), default search:")
     ref = None
     for name, kw in runs:

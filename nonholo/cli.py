@@ -20,28 +20,28 @@ Bad input gives one line on stderr naming the problem, and exit code 2 — never
 from __future__ import annotations
 
 import argparse
+import ast
 import json
+import logging
 import re
 import signal
 import sys
 import time
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any, NoReturn
 
 import numpy as np
 
+from .constants import DEFAULT_STEPS, PAPER_FIG5, PAPER_GOAL, PAPER_MAX_ACC, PAPER_START
 from .errors import InputError, NonholoError
 from .integrate import RK4, Adaptive
-from .output import check_output_path, write_samples
-from .planner import DEFAULT_STEPS, PAPER_MAX_ACC, Plan, plan
+from .output import FIGURE_SUFFIXES, HTML_SUFFIXES, check_output_path, write_samples
+from .planner import plan
 from .profiles import Profile, make_profile
+from .results import Plan
 from .robots import DEFAULT_ROBOT, bundled_robots, load
-
-#: The paper's example (Sec. 5, Fig. 5): start, goal and the printed results.
-PAPER_START = (0.0, 0.0)
-PAPER_GOAL = (0.524, 1.571)
-PAPER_FIG5 = {"intermediate": -0.541, "swing_a": 0.520, "free": 0.018, "swing_b": 2.077,
-              "total": 2.615}
+from .search import SearchOptions
 
 
 class _Parser(argparse.ArgumentParser):
@@ -70,9 +70,10 @@ def _robot_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--gravity", choices=("on", "off"), default="on",
                    help="keep the model's gravity (on, default) or switch it off; gravity must "
                         "exert no torque on the passive joint")
-    p.add_argument("--lock", nargs="+", default=[], metavar="JOINT=VALUE",
+    p.add_argument("--lock", nargs="+", action="extend", default=[], metavar="JOINT=VALUE",
                    help="fix joints at angles (rad, or m), e.g. a gripper's fingers "
-                        "(pinocchio.buildReducedModel); angles are then given for the others")
+                        "(pinocchio.buildReducedModel); angles are then given for the others; "
+                        "repeat it or give several")
 
 
 def _plan_args(p: argparse.ArgumentParser) -> None:
@@ -101,7 +102,6 @@ def _plan_args(p: argparse.ArgumentParser) -> None:
                    help="fast (default): a coarse search refined where it matters; grid: the "
                         "paper's exhaustive search, every candidate integrated in full (the "
                         "reference)")
-    p.add_argument("--no-refine", action="store_true", help="the same as --search grid")
     p.add_argument("--seed", type=int, default=0, help="seed of the Sobol search (n-DOF)")
     p.add_argument("--profile", choices=("cycloid", "bangbang", "trapezoid"), default=None,
                    help="swing timing: cycloid (default, the paper's), bangbang (switch at "
@@ -120,9 +120,51 @@ def _plan_args(p: argparse.ArgumentParser) -> None:
                         "the feedback from missing the passage through theta_pB under errors")
 
 
+def _number(text: str) -> float:
+    """A number written with +, -, *, / and pi (e.g. 'pi/12', '-pi', '0.5*pi')."""
+    def ev(node: ast.AST) -> float:
+        if isinstance(node, ast.Expression):
+            return ev(node.body)
+        if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)):
+            return float(node.value)
+        if isinstance(node, ast.Name) and node.id == "pi":
+            return float(np.pi)
+        if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.UAdd, ast.USub)):
+            return ev(node.operand) if isinstance(node.op, ast.UAdd) else -ev(node.operand)
+        if isinstance(node, ast.BinOp) and type(node.op) in _OPS:
+            return _OPS[type(node.op)](ev(node.left), ev(node.right))
+        raise ValueError(text)
+
+    return ev(ast.parse(text.strip(), mode="eval"))
+
+
+_OPS: dict[type, Any] = {ast.Add: lambda a, b: a + b, ast.Sub: lambda a, b: a - b,
+                         ast.Mult: lambda a, b: a * b, ast.Div: lambda a, b: a / b}
+
+
+def parse_axis(text: str) -> tuple[str, np.ndarray]:
+    """'JOINT=LO:HI:STEP' (rad; 'pi' allowed, e.g. -pi:pi:pi/12) -> name, values (HI included)."""
+    name, sep, rng = text.partition("=")
+    parts = rng.split(":")
+    if not sep or not name or len(parts) != 3:
+        raise InputError(f"--grid takes JOINT=LO:HI:STEP, got '{text}'")
+    try:
+        lo, hi, step = (_number(p) for p in parts)
+    except (ValueError, SyntaxError):
+        raise InputError(f"--grid {text}: LO, HI and STEP must be numbers (pi allowed, e.g. "
+                         "-pi:pi:pi/12)") from None
+    if not (np.isfinite(lo) and np.isfinite(hi) and step > 0 and hi >= lo):
+        raise InputError(f"--grid {text}: need LO <= HI and STEP > 0")
+    n = int(np.floor((hi - lo) / step + 1e-9)) + 1
+    return name, lo + step * np.arange(n)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="nonholo", description="Time-scaling planning for arms with one "
                      "passive joint (Arai, Tanie, Shiroma 1998).")
+    parser.add_argument("-v", "--verbose", action="store_true",
+                        help="say which automatic choices were made (search fallbacks, "
+                             "retried postures)")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("plan", help="plan a rest-to-rest positioning (Sec. 3)")
@@ -169,7 +211,7 @@ def build_parser() -> argparse.ArgumentParser:
     mp.add_argument("--grid", nargs=2, required=True, metavar="JOINT=LO:HI:STEP",
                     help="two axes: an active joint and the passive joint, rad, 'pi' allowed "
                          "(e.g. joint1=0:pi:pi/12 joint2=-pi:pi:pi/12)")
-    mp.add_argument("--fix", nargs="+", default=[], metavar="JOINT=VALUE",
+    mp.add_argument("--fix", nargs="+", action="extend", default=[], metavar="JOINT=VALUE",
                     help="angles of the other joints in the goals (default: as at the start)")
     mp.add_argument("--max-acc", type=float, nargs="+", default=[PAPER_MAX_ACC], metavar="X",
                     help="peak |acceleration| of the active joints, rad/s^2 (default 4*pi)")
@@ -316,8 +358,8 @@ def _load_and_plan(args: argparse.Namespace, *, verify: bool) -> tuple[Plan, flo
                   velocity_limits=velocity, integrator=_integrator(args),
                   profile=_profile(args), optimize_profiles=args.optimize_profiles,
                   max_jerk=args.jerk,
-                  refine=not (args.no_refine or args.search == "grid"), seed=args.seed,
-                  min_free=args.min_free,
+                  search_options=SearchOptions(mode=args.search, seed=args.seed,
+                                               min_free=args.min_free),
                   verify=verify)
     return result, time.perf_counter() - t0
 
@@ -330,9 +372,9 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     if args.out:
         if args.out.lower().endswith(".npz"):
             # the samples and the plan's own arrays (s-tables, κ, durations): `nonholo plot`
-            from .plots import PlanArrays
+            from .planfile import PlanFile
 
-            write_samples(args.out, robot.joint_names, PlanArrays.from_plan(result).arrays())
+            PlanFile.from_plan(result).save(args.out)
         else:
             smp = result.sample_rate(1000.0)
             write_samples(args.out, robot.joint_names, {"t": smp.t, "q": smp.q, "dq": smp.dq,
@@ -398,21 +440,11 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _cmd_map(args: argparse.Namespace) -> int:
-    from pathlib import Path
+    from .maps import RobotSpec, feasibility_map
 
-    from .maps import RobotSpec, feasibility_map, figure_map, parse_axis
-    from .output import check_output_path
-
-    csv_path = Path(args.csv)
-    if csv_path.suffix.lower() != ".csv":
-        raise InputError(f"--csv {csv_path}: the name must end in .csv")
-    check_output_path(csv_path)
+    csv_path = check_output_path(args.csv, (".csv",), "--csv")
     if args.image:
-        img = Path(args.image)
-        if img.suffix.lower() not in (".png", ".svg"):
-            raise InputError(f"--image {img}: the name must end in .png or .svg")
-        if not (img.parent if str(img.parent) else Path(".")).is_dir():
-            raise InputError(f"--image {img}: folder {img.parent} does not exist")
+        check_output_path(args.image, FIGURE_SUFFIXES, "--image")
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers must be at least 1, got {args.workers}")
     if not (args.search_step > 0 and args.search_span > 0):
@@ -422,10 +454,10 @@ def _cmd_map(args: argparse.Namespace) -> int:
     spec = RobotSpec(robot=args.robot, urdf=args.urdf, passive=args.passive,
                      gravity=args.gravity == "on", lock=tuple(sorted(lock.items())))
     spec.load()  # refuse a bad robot before starting workers
+    options = SearchOptions(mode=args.search, span=args.search_span, step=args.search_step)
     fmap = feasibility_map(spec, args.start, axes, fixed=_lock(args.fix), workers=args.workers,
                            progress=sys.stderr.isatty(), max_acc=args.max_acc,
-                           span=args.search_span, step=args.search_step,
-                           refine=args.search == "fast")
+                           search_options=options)
     fmap.write_csv(csv_path)
     found = [p for p in fmap.points if p.found]
     under = [p for p in found if p.total <= args.bound]
@@ -434,21 +466,16 @@ def _cmd_map(args: argparse.Namespace) -> int:
     if args.image:
         from . import plots
 
-        plots.save(figure_map(fmap, args.bound), args.image)
+        plots.save(plots.figure_map(fmap, args.bound), args.image)
         print(f"wrote {args.image}")
     return 0
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     from . import plots
+    from .planfile import PlanFile
 
-    out = Path(args.out)
-    if out.suffix.lower() not in (".png", ".svg"):
-        raise InputError(f"figure file {out}: the name must end in .png or .svg")
-    if not (out.parent if str(out.parent) else Path(".")).is_dir():
-        raise InputError(f"figure file {out}: folder {out.parent} does not exist")
+    out = check_output_path(args.out, FIGURE_SUFFIXES, "figure file")
     curves = {}
     for f in args.files:
         path = Path(f)
@@ -470,20 +497,14 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     else:
         if len(args.files) != 1:
             raise InputError(f"--kind {kind} draws one plan: give one file")
-        fig = plots.FIGURES[kind](plots.PlanArrays.load(args.files[0]))
+        fig = plots.FIGURES[kind](PlanFile.load(args.files[0]))
     plots.save(fig, out)
     print(f"wrote {out}")
     return 0
 
 
 def _check_html_path(path: str) -> None:
-    from pathlib import Path
-
-    p = Path(path)
-    if p.suffix.lower() not in (".html", ".htm"):
-        raise InputError(f"HTML file {p}: the name must end in .html")
-    if not (p.parent if str(p.parent) else Path(".")).is_dir():
-        raise InputError(f"HTML file {p}: folder {p.parent} does not exist; create it first")
+    check_output_path(path, HTML_SUFFIXES, "HTML file")
 
 
 def _cmd_play(args: argparse.Namespace) -> int:
@@ -520,8 +541,9 @@ def _cmd_play(args: argparse.Namespace) -> int:
 def demo_plans() -> tuple[Plan, Plan]:
     """The paper's example planned with the paper's search, and refined."""
     robot = load(DEFAULT_ROBOT, passive="joint2")
-    paper = plan(robot, PAPER_START, PAPER_GOAL, max_acc=PAPER_MAX_ACC, refine=False)
-    refined = plan(robot, PAPER_START, PAPER_GOAL, max_acc=PAPER_MAX_ACC, refine=True)
+    paper = plan(robot, PAPER_START, PAPER_GOAL, max_acc=PAPER_MAX_ACC,
+                 search_options=SearchOptions(mode="grid"))
+    refined = plan(robot, PAPER_START, PAPER_GOAL, max_acc=PAPER_MAX_ACC)
     return paper, refined
 
 
@@ -576,6 +598,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``nonholo`` console script; returns the exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.verbose:
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("nonholo: %(message)s"))
+        pkg = logging.getLogger("nonholo")
+        pkg.addHandler(handler)
+        pkg.setLevel(logging.INFO)
     handlers: dict[str, Any] = {
         "plan": _cmd_plan, "simulate": _cmd_simulate, "plot": _cmd_plot, "map": _cmd_map,
         "play": _cmd_play, "demo": _cmd_demo, "robots": _cmd_robots,
@@ -588,6 +616,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("nonholo: interrupted\n")
         return 130
+    except BrokenPipeError:  # the reader went away (e.g. `| head`): no traceback
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

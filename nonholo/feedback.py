@@ -41,7 +41,8 @@ from scipy.interpolate import PPoly
 from .errors import InputError
 from .integrate import PassivePath
 from .model import UnderactuatedRobot
-from .planner import TWO_PI, Plan, _spline
+from .constants import TWO_PI
+from .results import Phase, Plan
 from .swing import Swing, reduced_constraint
 
 # Codes of the law in force, as stored in a simulation's ``law`` array.
@@ -100,7 +101,7 @@ class DesiredPath:
 
     def __init__(self, swing: Swing, table: PassivePath, offset: float = 0.0) -> None:
         self.swing = swing
-        self.spline: PPoly = _spline(table)
+        self.spline: PPoly = table.spline()
         self.offset = float(offset)
         self.length = float(swing.length)
         # x(s) is monotonic; a dense table inverts it, Newton steps polish.
@@ -167,11 +168,11 @@ class Controller:
         self.robot: UnderactuatedRobot = plan.robot
         self.law = law
         self.gains = gains or Gains()
-        self.wrap = not (np.isfinite(plan.limits.lower[self.robot.p])
-                         or np.isfinite(plan.limits.upper[self.robot.p]))
+        self.wrap = plan.wraps
         d = plan.durations
         self.t_b = d.swing_a + d.free
-        self.phase = "a" if start_phase == "a" else "b"
+        #: The phase the controller is in (:class:`~nonholo.results.Phase`).
+        self.phase = Phase.SWING_A if start_phase == "a" else Phase.SWING_B
         self.run: _SwingRun | None = None
         self.passive_target: float | None = None
         self.turn_offset = 0.0  # 2π·n added to Swing B's table
@@ -195,7 +196,7 @@ class Controller:
         swing, table = (p.swing_a, p.path_a) if name == "a" else (p.swing_b, p.path_b)
         self.run = _SwingRun(name, swing, DesiredPath(swing, table, offset), kappa, t,
                              track=name in self.gains.swings)
-        self.phase = name
+        self.phase = Phase.SWING_A if name == "a" else Phase.SWING_B
 
     def _time_law(self, run: _SwingRun, t: float, x: float, xd: float) -> float:
         """Feed-forward on the swing's timing x_ad(t) = L f(κ (t − t0)), servoed (ẍ_a)."""
@@ -268,7 +269,7 @@ class Controller:
     def _active_acc_feedback(self, t: float, theta: np.ndarray, dtheta: np.ndarray
                              ) -> np.ndarray:
         r, g, p = self.robot, self.gains, self.plan
-        if self.phase in ("a", "b") and self.run is not None:
+        if self.phase in (Phase.SWING_A, Phase.SWING_B) and self.run is not None:
             run = self.run
             xdd, x, xd = self._feedback_xdd(run, t, theta, dtheta)
             t_end = t
@@ -284,7 +285,7 @@ class Controller:
                 ddev = dtheta[r.a] - u * xd
                 return u * xdd - g.servo_kp * dev - g.servo_kv * ddev
             self._end_swing(t, theta, dtheta, t_end)
-        if self.phase == "free" and self.passive_target is not None:
+        if self.phase == Phase.FREE and self.passive_target is not None:
             ahead = self._rate_sign * (theta[r.p] - self.passive_target)
             if ahead >= 0.0:
                 # Swing B starts when the passive joint reaches θ_pB: between two samples,
@@ -299,7 +300,7 @@ class Controller:
         # hold: θ_am between the swings, the goal after Swing B
         self.code = LAW_HOLD
         self.e_p = self.de_p = np.nan
-        hold = p.intermediate if self.phase == "free" else p.goal[r.a]
+        hold = p.intermediate if self.phase == Phase.FREE else p.goal[r.a]
         return -g.servo_kp * (theta[r.a] - hold) - g.servo_kv * dtheta[r.a]
 
     def _end_swing(self, t: float, theta: np.ndarray, dtheta: np.ndarray,
@@ -311,7 +312,7 @@ class Controller:
         r, p = self.robot, self.plan
         assert self.run is not None
         if self.run.name == "a":
-            self.phase = "free"
+            self.phase = Phase.FREE
             rate = dtheta[r.p]
             self._rate_sign = np.sign(rate) if rate != 0 else np.sign(p.path_b.dtheta[0, 0])
             theta_end = theta[r.p] - rate * (t - t_end)
@@ -321,7 +322,7 @@ class Controller:
             self.passive_target = theta_end + self._rate_sign * gap
             self.turn_offset = self.passive_target - p.theta_pB
         else:
-            self.phase = "rest"
+            self.phase = Phase.REST
         self.run = None
 
     def _start_b(self, t: float, rate: float, at_target: bool = False) -> None:
@@ -338,8 +339,8 @@ class Controller:
                                 ) -> np.ndarray:
         r, g = self.robot, self.gains
         ref = self.plan.sample(t + self._t_offset)
-        self.code = LAW_TIME if ref.phase[0] in (0, 2) else LAW_HOLD
-        self.phase = {0: "a", 1: "free", 2: "b", 3: "rest"}[int(ref.phase[0])]
+        self.phase = Phase(int(ref.phase[0]))
+        self.code = LAW_TIME if self.phase in (Phase.SWING_A, Phase.SWING_B) else LAW_HOLD
         self.e_p = theta[r.p] - ref.q[0, r.p]
         self.de_p = dtheta[r.p] - ref.dq[0, r.p]
         return (ref.ddq[0, r.a] - g.servo_kp * (theta[r.a] - ref.q[0, r.a])
@@ -375,4 +376,4 @@ class Controller:
     @property
     def finished(self) -> bool:
         """Both swings done: the controller only holds the goal."""
-        return self.phase == "rest"
+        return self.phase == Phase.REST

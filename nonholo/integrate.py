@@ -6,19 +6,23 @@ Eq. 8 contains neither t nor κ, so one integration over s ∈ [0, 1] serves eve
 factor: θ_p at the end of a swing does not depend on κ and θ̇_p = κ dθ_p/ds (Eq. 9–10).
 Swing A is integrated forward from rest at s = 0; Swing B backward from rest at s = 1.
 
-Two integrators: the paper's fixed-step :class:`RK4` (256 steps by default) and an adaptive
-high-order :class:`Adaptive` (scipy's DOP853 with a tolerance). Both integrate a whole batch of
-swings at once: each stage is one batched Pinocchio call (:class:`Eq8`).
+Two integrators: the paper's fixed-step :class:`RK4` and an adaptive high-order
+:class:`Adaptive` (scipy's DOP853 with a tolerance). Both integrate a whole batch of swings at
+once. Eq. 8 is Eq. 4 in s: the adaptive integrator evaluates it with
+:meth:`~nonholo.model.UnderactuatedRobot.passive_acceleration`; the RK4 kernel evaluates the
+same formula with the stage buffers and m_pp prepared per chunk of steps
+(:func:`_rk4`), through one batched Pinocchio call per stage (``kernel="batched"``) or one
+scalar call per swing (``kernel="plain"``, the loop benchmarks measure against).
 """
 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-from scipy.integrate import solve_ivp
 from scipy.interpolate import PPoly
 
 from .errors import InputError
@@ -26,16 +30,37 @@ from .model import UnderactuatedRobot
 from .profiles import profile_grid
 from .swing import Swing
 
+#: The RK4 kernels: one batched ``rneaInParallel`` call per stage, or a loop of ``pin.rnea``.
+KERNELS = ("batched", "plain")
+
 
 @dataclass(frozen=True)
 class RK4:
-    """Classical fourth-order Runge–Kutta with ``steps`` equal steps in s (the paper's: 256)."""
+    """Classical fourth-order Runge–Kutta with ``steps`` equal steps in s (the paper's: 256).
+
+    Attributes:
+        steps: Steps per swing (a node on every kink of the profile, see
+            :func:`~nonholo.profiles.profile_grid`).
+        kernel: ``"batched"`` (one Pinocchio call per stage for every swing of a batch) or
+            ``"plain"`` (one scalar call per swing; the same numbers, for benchmarks).
+        threads: Threads of each batched Pinocchio call (``rneaInParallel``).
+    """
 
     steps: int = 256
+    kernel: str = "batched"
+    threads: int = 1
 
     def __post_init__(self) -> None:
-        if int(self.steps) < 1:
-            raise InputError(f"RK4 needs at least one step, got {self.steps}")
+        if not (isinstance(self.steps, (int, np.integer)) and self.steps >= 1):
+            raise InputError(f"RK4 needs a whole number of at least one step, got {self.steps!r}")
+        if self.kernel not in KERNELS:
+            raise InputError(f"unknown RK4 kernel {self.kernel!r}: use {' or '.join(KERNELS)}")
+        if not (isinstance(self.threads, (int, np.integer)) and self.threads >= 1):
+            raise InputError(f"threads must be a whole number of at least 1, got {self.threads!r}")
+
+    def with_steps(self, steps: int) -> RK4:
+        """The same integrator (kernel, threads) with another number of steps."""
+        return dataclasses.replace(self, steps=int(steps))
 
 
 @dataclass(frozen=True)
@@ -84,6 +109,12 @@ class PassivePath:
     def ddtheta_from_left(self) -> np.ndarray:
         """d²θ_p/ds² at the nodes as limits from the left (``ddtheta`` without kinks)."""
         return self.ddtheta if self.ddtheta_left is None else self.ddtheta_left
+
+    def spline(self, row: int = 0) -> PPoly:
+        """Quintic Hermite interpolant of θ_p(s) of swing ``row`` through θ_p, dθ_p/ds and
+        d²θ_p/ds² at the nodes (one-sided second derivatives at kinks), in closed form."""
+        return quintic_hermite(self.s, self.theta[row], self.dtheta[row], self.ddtheta[row],
+                               self.ddtheta_from_left[row])
 
     def rows(self, i: np.ndarray | slice) -> PassivePath:
         """The swings ``i`` of the batch."""
@@ -144,99 +175,8 @@ def densify(path: PassivePath) -> PassivePath:
                        evaluations=0, ddtheta_left=left)
 
 
-class Eq8:
-    """Eq. 8 for a batch of B swings, with the buffers of its batched Pinocchio call kept.
-
-    Calling it at (s, θ_p, dθ_p/ds), each (B,), returns d²θ_p/ds² (B,) by one
-    ``rneaInParallel`` call of 2B items on the gravity-free model: the first B give
-    m_pa d²θ_a/ds² + b_p (with d²θ_p/ds² = 0), the last B the column M e_p, hence m_pp.
-    This is Eq. 4 in s; with the path coordinate of Eq. 12–15 it reads
-    d²θ_p/ds² = −m_p⁻¹ (m_a d²x_a/ds² + b), since m_pa d²θ_a/ds² = m_a x'' + m_pa g'' x'².
-    """
-
-    def __init__(self, robot: UnderactuatedRobot, swing: Swing, threads: int = 1) -> None:
-        self.robot = robot
-        start = np.atleast_2d(swing.start)
-        self.B = B = start.shape[0]
-        self.start = np.ascontiguousarray(start.T)  # (n-1, B)
-        self.delta = np.ascontiguousarray(np.atleast_2d(swing.delta).T)
-        self.profile = swing.profile
-        n, nq = robot.n, robot.model.nq
-        self.th = np.empty((n, B))
-        self.q = np.zeros((nq, 2 * B), order="F")
-        self.v = np.zeros((n, 2 * B), order="F")
-        self.a = np.zeros((n, 2 * B), order="F")
-        self.a[robot.p, B:] = 1.0
-        self.tau = np.empty((n, 2 * B), order="F")
-        self.threads = int(threads)
-        self.pool = robot._pool(False, self.threads)
-        self.calls = 0
-        # Basic (slice) indexing where the index sets are contiguous: this is the hot path.
-        self._a = _as_index(robot.a)
-        self._plain, self._plain_q = _as_index(robot._plain), _as_index(robot._plain_q)
-        self._circ = _as_index(robot._circ)
-        self._cos_q, self._sin_q = _as_index(robot._circ_q), _as_index(robot._circ_q + 1)
-        self._has_plain, self._has_circ = robot._plain.size > 0, robot._circ.size > 0
-
-    def __call__(self, s: float, theta_p: np.ndarray, dtheta_p: np.ndarray) -> np.ndarray:
-        r, B = self.robot, self.B
-        f, df, ddf = self.profile.at(s)
-        self.calls += 1
-        th = self.th
-        th[self._a] = self.start + self.delta * f
-        th[r.p] = theta_p
-        q = self.q
-        if self._has_plain:
-            q[self._plain_q, :B] = th[self._plain]
-        if self._has_circ:
-            c = th[self._circ]
-            q[self._cos_q, :B] = np.cos(c)
-            q[self._sin_q, :B] = np.sin(c)
-        q[:, B:] = q[:, :B]
-        self.v[self._a, :B] = self.delta * df
-        self.v[r.p, :B] = dtheta_p
-        self.a[self._a, :B] = self.delta * ddf
-        pin.rneaInParallel(self.threads, self.pool, q, self.v, self.a, self.tau)
-        tp = self.tau[r.p]
-        return -tp[:B] / tp[B:]
-
-
-class Eq8Plain(Eq8):
-    """The same Eq. 8 one swing at a time through scalar Pinocchio calls (``pin.rnea``): the
-    plain loop the batched form is measured against (benchmarks/); same numbers."""
-
-    def __call__(self, s: float, theta_p: np.ndarray, dtheta_p: np.ndarray) -> np.ndarray:
-        r, B = self.robot, self.B
-        f, df, ddf = self.profile.at(s)
-        self.calls += 1
-        out = np.empty(B)
-        th, v, a = np.empty(r.n), np.zeros(r.n), np.zeros(r.n)
-        e_p = np.zeros(r.n)
-        e_p[r.p] = 1.0
-        zero = np.zeros(r.n)
-        for b in range(B):
-            th[r.a] = self.start[:, b] + self.delta[:, b] * f
-            th[r.p] = theta_p[b]
-            v[r.a] = self.delta[:, b] * df
-            v[r.p] = dtheta_p[b]
-            a[r.a] = self.delta[:, b] * ddf
-            q = r.configuration(th)
-            tau = pin.rnea(r.model0, r.data0, q, v, a)[r.p]
-            m_pp = pin.rnea(r.model0, r.data0, q, zero, e_p)[r.p]
-            out[b] = -tau / m_pp
-        return out
-
-
-def _as_index(idx: np.ndarray) -> slice | np.ndarray:
-    """A slice for a contiguous increasing index set (cheaper to apply), else the array."""
-    idx = np.asarray(idx)
-    if idx.size and np.all(np.diff(idx) == 1):
-        return slice(int(idx[0]), int(idx[-1]) + 1)
-    return idx
-
-
 #: How far from a node (in s) the profile is read on one side of it: past any kink there.
-_SIDE = 1e-12
+SIDE = 1e-12
 #: Bytes of precomputed stage buffers per chunk of RK4 steps (see :func:`_rk4_batched`).
 _CHUNK_BYTES = 4 << 20
 
@@ -251,12 +191,36 @@ class SwingJob:
     backward: bool = False
 
 
-def _rk4_batched(robot: UnderactuatedRobot, jobs: list[SwingJob], N: int, threads: int = 1
-                 ) -> tuple[list[PassivePath], int]:
-    """RK4 on Eq. 8 for several batches of swings at once (forward and backward alike), one
-    ``rneaInParallel`` call per stage for all of them.
+#: An inverse-dynamics backend of the RK4 kernel: (q (nq, B), v (n, B), a (n, B), out (n, B)),
+#: Fortran-ordered, on the gravity-free model.
+Rnea = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], None]
 
-    The same numbers as RK4 over :class:`Eq8` (to rounding), with less work per stage:
+
+def _rnea_backend(robot: UnderactuatedRobot, integrator: RK4) -> Rnea:
+    """The kernel's inverse dynamics: one ``rneaInParallel`` call for a batch, or (``plain``)
+    one ``pin.rnea`` call per column."""
+    if integrator.kernel == "plain":
+        model, data = robot.model0, robot.data0
+
+        def plain(q: np.ndarray, v: np.ndarray, a: np.ndarray, out: np.ndarray) -> None:
+            for b in range(q.shape[1]):
+                out[:, b] = pin.rnea(model, data, q[:, b], v[:, b], a[:, b])
+        return plain
+    threads = int(integrator.threads)
+    pool = robot._pool(False, threads)
+    rnea = pin.rneaInParallel
+
+    def batched(q: np.ndarray, v: np.ndarray, a: np.ndarray, out: np.ndarray) -> None:
+        rnea(threads, pool, q, v, a, out)
+    return batched
+
+
+def _rk4(robot: UnderactuatedRobot, jobs: list[SwingJob], integrator: RK4
+         ) -> tuple[list[PassivePath], int]:
+    """RK4 on Eq. 8 for several batches of swings at once (forward and backward alike), one
+    inverse-dynamics call per stage for all of them (:func:`_rnea_backend`).
+
+    Eq. 4 in s, with less work per stage than evaluating it afresh:
 
     - the active joints' θ_a(s), dθ_a/ds, d²θ_a/ds² do not depend on the passive state, so for
       a chunk of steps every stage's configuration, velocity and acceleration buffers are
@@ -276,6 +240,7 @@ def _rk4_batched(robot: UnderactuatedRobot, jobs: list[SwingJob], N: int, thread
     calls (stages).
     """
     r = robot
+    N = int(integrator.steps)
     n, nq, p = r.n, r.model.nq, r.p
     iq = int(r.model.idx_qs[p + 1])
     circ = bool(r.continuous[p])
@@ -299,11 +264,10 @@ def _rk4_batched(robot: UnderactuatedRobot, jobs: list[SwingJob], N: int, thread
         m_pp_const = -float(r.mass_matrix(np.zeros(n))[p, p])
     H = np.diff(S, axis=0)  # (N, B) steps, negative for backward jobs
     HH, H6 = 0.5 * H, H / 6.0
-    side = _SIDE * np.sign(H)
+    side = SIDE * np.sign(H)
     start = np.concatenate([j.swing.start for j in jobs])
     delta = np.concatenate([j.swing.delta for j in jobs])
-    pool = r._pool(False, threads)
-    rnea = pin.rneaInParallel
+    rnea = _rnea_backend(r, integrator)
     tau = np.empty((n, B), order="F")
     t_p = tau[p]
     YT = np.empty((N + 1, 2, B))  # θ_p and dθ_p/ds at the nodes
@@ -350,8 +314,7 @@ def _rk4_batched(robot: UnderactuatedRobot, jobs: list[SwingJob], N: int, thread
             E = np.zeros((n, K * B), order="F")
             E[p] = 1.0
             M_p = np.empty((n, K * B), order="F")
-            rnea(threads, pool, np.asfortranarray(Q.reshape(K * B, nq).T), np.zeros_like(E),
-                 E, M_p)
+            rnea(np.asfortranarray(Q.reshape(K * B, nq).T), np.zeros_like(E), E, M_p)
             m_pp = -M_p[p].reshape(K, B)  # negated: Eq. 8 is −τ_p / m_pp
         A[:, :, r.a] = ddf[:, :, None] * delta[None]
         # Per stage: Fortran-ordered (nq, B) views and the passive rows a stage writes.
@@ -368,7 +331,7 @@ def _rk4_batched(robot: UnderactuatedRobot, jobs: list[SwingJob], N: int, thread
             else:
                 rows[j][...] = Y[0]
             vrow[j][...] = Y[1]
-            rnea(threads, pool, Qt[j], Vt[j], At[j], tau)
+            rnea(Qt[j], Vt[j], At[j], tau)
             F[0] = Y[1]
             np.divide(t_p, m_pp[j], out=F[1])
 
@@ -420,22 +383,49 @@ def _rk4_batched(robot: UnderactuatedRobot, jobs: list[SwingJob], N: int, thread
     return out, calls
 
 
+
+
+class Eq8:
+    """Eq. 8 for a batch of B swings at one s (the adaptive integrator's right-hand side):
+    (s, θ_p, dθ_p/ds), each (B,), to d²θ_p/ds² (B,) by Eq. 4
+    (:meth:`~nonholo.model.UnderactuatedRobot.passive_acceleration`) on the swings' active
+    s-derivatives. With the path coordinate of Eq. 12–15 it reads
+    d²θ_p/ds² = −m_p⁻¹ (m_a d²x_a/ds² + b), since m_pa d²θ_a/ds² = m_a x'' + m_pa g'' x'².
+    """
+
+    def __init__(self, robot: UnderactuatedRobot, swing: Swing) -> None:
+        self.robot = robot
+        self.swing = _as_batch(swing)
+        self.calls = 0
+
+    def __call__(self, s: float, theta_p: np.ndarray, dtheta_p: np.ndarray) -> np.ndarray:
+        r = self.robot
+        self.calls += 1
+        th_a, dth_a, ddth_a = self.swing.active(s)
+        theta = r.join(th_a, np.asarray(theta_p, dtype=float))
+        dtheta = r.join(dth_a, np.asarray(dtheta_p, dtype=float))
+        return r.passive_acceleration(theta, dtheta, ddth_a)
+
+
 def integrate_swings(robot: UnderactuatedRobot, jobs: list[SwingJob], *,
-                     integrator: Integrator = RK4(), table: bool = True, batched: bool = True,
-                     threads: int = 1) -> list[PassivePath]:
-    """Integrate several batches of swings (:class:`SwingJob`); with the batched RK4 all of
-    them share each stage's Pinocchio call (Swing A and Swing B of a search together)."""
+                     integrator: Integrator = RK4(), table: bool = True) -> list[PassivePath]:
+    """Integrate several batches of swings (:class:`SwingJob`); with RK4 all of them share
+    each stage's inverse-dynamics call (Swing A and Swing B of a search together).
+
+    ``table``: keep the nodes (for sampling and limits); otherwise the adaptive integrator
+    keeps only the two ends (RK4 keeps its nodes in any case).
+    """
     swings = [_as_batch(j.swing) for j in jobs]
     jobs = [SwingJob(sw, np.broadcast_to(np.asarray(j.theta_rest, dtype=float),
                                          (sw.start.shape[0],)).copy(), j.backward)
             for sw, j in zip(swings, jobs)]
-    if not (batched and isinstance(integrator, RK4)):
-        return [integrate_swing(robot, j.swing, j.theta_rest, backward=j.backward,
-                                integrator=integrator, table=table, batched=batched,
-                                threads=threads) for j in jobs]
-    tables, calls = _rk4_batched(robot, jobs, int(integrator.steps), threads)
-    return [dataclasses.replace(t, evaluations=calls * j.swing.start.shape[0])
-            for t, j in zip(tables, jobs)]
+    if isinstance(integrator, RK4):
+        tables, calls = _rk4(robot, jobs, integrator)
+        return [dataclasses.replace(t, evaluations=calls * j.swing.start.shape[0])
+                for t, j in zip(tables, jobs)]
+    if isinstance(integrator, Adaptive):
+        return [_adaptive(robot, j, integrator, table) for j in jobs]
+    raise TypeError(f"unknown integrator {integrator!r}")
 
 
 def _as_batch(swing: Swing) -> Swing:
@@ -445,112 +435,56 @@ def _as_batch(swing: Swing) -> Swing:
     return Swing(swing.start[None], swing.end[None], swing.profile)
 
 
+def _adaptive(robot: UnderactuatedRobot, job: SwingJob, integrator: Adaptive, table: bool
+              ) -> PassivePath:
+    """DOP853 (or another ``solve_ivp`` method) on Eq. 8 for one batch of swings."""
+    from scipy.integrate import solve_ivp
+
+    swing = job.swing
+    B = swing.start.shape[0]
+    th0 = job.theta_rest
+    s0, s1 = (1.0, 0.0) if job.backward else (0.0, 1.0)
+    rhs = Eq8(robot, swing)
+
+    def fun(s: float, yv: np.ndarray) -> np.ndarray:
+        y, v = yv[:B], yv[B:]
+        return np.concatenate([v, rhs(s, y, v)])
+
+    m = int(integrator.table_points) if table else 2
+    nodes = np.linspace(s0, s1, max(m, 2))
+    sol = solve_ivp(fun, (s0, s1), np.concatenate([th0, np.zeros(B)]),
+                    method=integrator.method, t_eval=nodes, rtol=integrator.rtol,
+                    atol=integrator.atol)
+    if not sol.success:  # pragma: no cover - DOP853 on a smooth ODE
+        raise RuntimeError(f"Eq. 8 integration failed: {sol.message}")
+    th, dth = sol.y[:B], sol.y[B:]
+    ddth = np.column_stack([rhs(s, th[:, k], dth[:, k]) for k, s in enumerate(nodes)])
+    if job.backward:
+        nodes, th, dth, ddth = nodes[::-1], th[:, ::-1], dth[:, ::-1], ddth[:, ::-1]
+    return PassivePath(s=np.asarray(nodes, dtype=float), theta=np.ascontiguousarray(th),
+                       dtheta=np.ascontiguousarray(dth), ddtheta=np.ascontiguousarray(ddth),
+                       evaluations=int(rhs.calls * B))
+
+
 def eq8(robot: UnderactuatedRobot, swing: Swing, s: float, theta_p: np.ndarray,
         dtheta_p: np.ndarray) -> np.ndarray:
     """d²θ_p/ds² by Eq. 8 for a batch of swings at one s: (B,) in, (B,) out."""
-    return Eq8(robot, swing)(s, np.asarray(theta_p, float), np.asarray(dtheta_p, float))
+    return Eq8(robot, swing)(s, theta_p, dtheta_p)
 
 
-def integrate_swing(
-    robot: UnderactuatedRobot,
-    swing: Swing,
-    theta_rest: np.ndarray | float,
-    *,
-    backward: bool = False,
-    integrator: Integrator = RK4(),
-    table: bool = True,
-    batched: bool = True,
-    threads: int = 1,
-) -> PassivePath:
+def integrate_swing(robot: UnderactuatedRobot, swing: Swing, theta_rest: np.ndarray | float, *,
+                    backward: bool = False, integrator: Integrator = RK4(),
+                    table: bool = True) -> PassivePath:
     """Integrate Eq. 8 along a (batched) swing from the passive joint at rest.
 
     Args:
         robot: The manipulator.
         swing: B swings (``start``/``end`` of shape (B, n-1), or (n-1,) for B = 1).
         theta_rest: (B,) or scalar passive angle where it is at rest: at s = 0 (forward,
-            Swing A) or at s = 1 (``backward=True``, Swing B).
-        integrator: :class:`RK4` or :class:`Adaptive`.
-        table: Keep the nodes (for sampling); otherwise only the two ends are kept
-            (RK4 keeps its nodes in any case).
-        batched: One batched Pinocchio call per stage (default), or the plain loop of
-            :class:`Eq8Plain` (for benchmarks).
-        threads: Threads of each batched Pinocchio call (``rneaInParallel``).
+            Swing A) or at s = 1 (``backward=True``, Swing B), rad.
+        integrator: :class:`RK4` (its kernel and threads included) or :class:`Adaptive`.
+        table: Keep the nodes (for sampling); otherwise the adaptive integrator keeps only the
+            two ends (RK4 keeps its nodes in any case).
     """
-    if isinstance(integrator, RK4) and batched:
-        return integrate_swings(robot, [SwingJob(swing, theta_rest, backward)],
-                                integrator=integrator, threads=threads)[0]
-    swing = _as_batch(swing)
-    B = swing.start.shape[0]
-    th0 = np.broadcast_to(np.asarray(theta_rest, dtype=float), (B,)).copy()
-    dth0 = np.zeros(B)
-    s0, s1 = (1.0, 0.0) if backward else (0.0, 1.0)
-    rhs = Eq8(robot, swing, threads) if batched else Eq8Plain(robot, swing)
-
-    if isinstance(integrator, RK4):  # the plain loop: the batched kernel's steps and sides
-        N = int(integrator.steps)
-        nodes = profile_grid(swing.profile, N)
-        S = nodes[::-1] if backward else nodes
-        kinky = np.isin(S, swing.profile.kinks)
-        kinky[0] = kinky[N] = True
-        th = np.empty((B, N + 1))
-        dth = np.empty((B, N + 1))
-        ddth = np.empty((B, N + 1))
-        left = np.empty((B, N + 1))
-        th[:, 0], dth[:, 0] = th0, dth0
-        y, v = th0, dth0
-        for k in range(N):
-            s, h = S[k], S[k + 1] - S[k]
-            side = _SIDE * np.sign(h) if swing.profile.kinks else 0.0
-            a1 = rhs(s + side, y, v)
-            ddth[:, k] = a1
-            y2, v2 = y + 0.5 * h * v, v + 0.5 * h * a1
-            a2 = rhs(s + 0.5 * h, y2, v2)
-            y3, v3 = y + 0.5 * h * v2, v + 0.5 * h * a2
-            a3 = rhs(s + 0.5 * h, y3, v3)
-            y4, v4 = y + h * v3, v + h * a3
-            a4 = rhs(S[k + 1] - side, y4, v4)
-            y = y + h / 6.0 * (v + 2 * v2 + 2 * v3 + v4)
-            v = v + h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
-            th[:, k + 1], dth[:, k + 1] = y, v
-            if k + 1 == N or kinky[k + 1]:  # the arriving side of a kink (and the end)
-                left[:, k + 1] = rhs(S[k + 1] - side, y, v)
-        ddth[:, N] = left[:, N]
-        left[:, 0] = ddth[:, 0]
-        left[:, ~kinky] = ddth[:, ~kinky]
-        if backward:
-            S, th, dth, ddth, left = S[::-1], th[:, ::-1], dth[:, ::-1], left[:, ::-1], ddth[:, ::-1]
-        kinks = bool(swing.profile.kinks)
-        return PassivePath(s=np.ascontiguousarray(S), theta=np.ascontiguousarray(th),
-                           dtheta=np.ascontiguousarray(dth), ddtheta=np.ascontiguousarray(ddth),
-                           evaluations=(4 * N + int(kinky[1:].sum())) * B,
-                           ddtheta_left=np.ascontiguousarray(left) if kinks else None)
-    elif isinstance(integrator, Adaptive):
-        calls = 0
-
-        def fun(s: float, yv: np.ndarray) -> np.ndarray:
-            nonlocal calls
-            calls += 1
-            y, v = yv[:B], yv[B:]
-            return np.concatenate([v, rhs(s, y, v)])
-
-        m = int(integrator.table_points) if table else 2
-        nodes = np.linspace(s0, s1, max(m, 2))
-        sol = solve_ivp(
-            fun, (s0, s1), np.concatenate([th0, dth0]), method=integrator.method,
-            t_eval=nodes, rtol=integrator.rtol, atol=integrator.atol,
-        )
-        if not sol.success:  # pragma: no cover - DOP853 on a smooth ODE
-            raise RuntimeError(f"Eq. 8 integration failed: {sol.message}")
-        th, dth = sol.y[:B], sol.y[B:]
-        ddth = np.column_stack([rhs(s, th[:, k], dth[:, k]) for k, s in enumerate(nodes)])
-        evaluations = rhs.calls * B
-    else:
-        raise TypeError(f"unknown integrator {integrator!r}")
-
-    if backward:
-        nodes, th, dth, ddth = nodes[::-1], th[:, ::-1], dth[:, ::-1], ddth[:, ::-1]
-    return PassivePath(
-        s=np.asarray(nodes, dtype=float), theta=np.ascontiguousarray(th),
-        dtheta=np.ascontiguousarray(dth), ddtheta=np.ascontiguousarray(ddth),
-        evaluations=int(evaluations),
-    )
+    return integrate_swings(robot, [SwingJob(swing, theta_rest, backward)],
+                            integrator=integrator, table=table)[0]

@@ -10,10 +10,11 @@ once.
 
 from __future__ import annotations
 
-import ast
 import csv
 import functools
+import inspect
 import io
+import logging
 import os
 from collections.abc import Iterable, Mapping
 from concurrent.futures import Executor, ProcessPoolExecutor
@@ -26,7 +27,10 @@ import numpy as np
 from .errors import InputError, NonholoError
 from .output import atomic_write_bytes
 from .planner import plan
+from .problem import SwingACache
 from .robots import load
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -47,6 +51,12 @@ class RobotSpec:
 def _load_cached(spec: RobotSpec) -> Any:
     return load(spec.robot, urdf=spec.urdf, passive=spec.passive, gravity=spec.gravity,
                 lock=dict(spec.lock))
+
+
+@functools.lru_cache(maxsize=8)
+def _cache_for(spec: RobotSpec) -> SwingACache:
+    """One Swing A cache per robot and worker: every goal of a map shares Swing A."""
+    return SwingACache()
 
 
 @dataclass(frozen=True)
@@ -105,45 +115,6 @@ class FeasibilityMap:
         return path
 
 
-def _number(text: str) -> float:
-    """A number written with +, -, *, / and pi (e.g. 'pi/12', '-pi', '0.5*pi')."""
-    def ev(node: ast.AST) -> float:
-        if isinstance(node, ast.Expression):
-            return ev(node.body)
-        if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)):
-            return float(node.value)
-        if isinstance(node, ast.Name) and node.id == "pi":
-            return float(np.pi)
-        if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.UAdd, ast.USub)):
-            return ev(node.operand) if isinstance(node.op, ast.UAdd) else -ev(node.operand)
-        if isinstance(node, ast.BinOp) and type(node.op) in _OPS:
-            return _OPS[type(node.op)](ev(node.left), ev(node.right))
-        raise ValueError(text)
-
-    return ev(ast.parse(text.strip(), mode="eval"))
-
-
-_OPS: dict[type, Any] = {ast.Add: lambda a, b: a + b, ast.Sub: lambda a, b: a - b,
-                         ast.Mult: lambda a, b: a * b, ast.Div: lambda a, b: a / b}
-
-
-def parse_axis(text: str) -> tuple[str, np.ndarray]:
-    """'JOINT=LO:HI:STEP' (rad; 'pi' allowed, e.g. -pi:pi:pi/12) -> name, values (HI included)."""
-    name, sep, rng = text.partition("=")
-    parts = rng.split(":")
-    if not sep or not name or len(parts) != 3:
-        raise InputError(f"--grid takes JOINT=LO:HI:STEP, got '{text}'")
-    try:
-        lo, hi, step = (_number(p) for p in parts)
-    except (ValueError, SyntaxError):
-        raise InputError(f"--grid {text}: LO, HI and STEP must be numbers (pi allowed, e.g. "
-                         "-pi:pi:pi/12)") from None
-    if not (np.isfinite(lo) and np.isfinite(hi) and step > 0 and hi >= lo):
-        raise InputError(f"--grid {text}: need LO <= HI and STEP > 0")
-    n = int(np.floor((hi - lo) / step + 1e-9)) + 1
-    return name, lo + step * np.arange(n)
-
-
 def grid_goals(robot: Any, start: np.ndarray, axes: Mapping[str, np.ndarray],
                fixed: Mapping[str, float] | None = None) -> np.ndarray:
     """Goals over two axes (one active and the passive joint); other joints at ``fixed``
@@ -171,6 +142,8 @@ def grid_goals(robot: Any, start: np.ndarray, axes: Mapping[str, np.ndarray],
             g[i0], g[i1] = a, b
             if not np.allclose(g, start):
                 goals.append(g)
+    if len(goals) < len(axes[names[0]]) * len(axes[names[1]]):
+        log.info("the grid's goal equal to the start is left out of the map")
     return np.array(goals)
 
 
@@ -179,13 +152,27 @@ def _plan_one(spec: RobotSpec, start: tuple[float, ...], goal: tuple[float, ...]
     """One goal (runs in a worker)."""
     robot = spec.load()
     try:
-        p = plan(robot, np.array(start), np.array(goal), verify=False, **kwargs)
+        p = plan(robot, np.array(start), np.array(goal), verify=False, cache=_cache_for(spec),
+                 **kwargs)
     except NonholoError as exc:
-        return MapPoint(goal=goal, found=False, reason=str(exc).split(":")[0][:80])
+        return MapPoint(goal=goal, found=False, reason=" ".join(str(exc).split()))
     d = p.durations
     return MapPoint(goal=goal, found=True, total=d.total,
                     intermediate=tuple(float(v) for v in p.intermediate),
                     swing_a=d.swing_a, free=d.free, swing_b=d.swing_b)
+
+
+#: What a map sets itself for every goal: not for the caller to pass.
+_OWN = ("robot", "start", "goal", "verify", "cache")
+
+
+def _check_plan_kwargs(kwargs: Mapping[str, Any]) -> None:
+    """Refuse keywords :func:`nonholo.plan` does not take (or that the map sets itself)."""
+    known = set(inspect.signature(plan).parameters) - set(_OWN)
+    bad = sorted(set(kwargs) - known)
+    if bad:
+        raise InputError(f"feasibility_map: {', '.join(bad)} is not an option of a map's plans; "
+                         f"they take: {', '.join(sorted(known))}")
 
 
 def feasibility_map(
@@ -210,8 +197,10 @@ def feasibility_map(
             ``get_executor()``); default: a local process pool of ``workers`` processes
             (``workers=1``: in this process).
         progress: Show a progress bar (tqdm).
-        plan_kwargs: Passed to :func:`nonholo.plan` (max_acc, refine, step, ...).
+        plan_kwargs: Passed to :func:`nonholo.plan` (max_acc, search_options, profile, ...);
+            checked against its signature before any work.
     """
+    _check_plan_kwargs(plan_kwargs)
     robot = spec.load()
     start_arr = robot.check_angles(list(start), "start")
     goals = grid_goals(robot, start_arr, axes, fixed)
@@ -249,38 +238,3 @@ def feasibility_map(
                           active_names=list(robot.active_names), axes=(names[0], names[1]),
                           values=(np.asarray(axes[names[0]]), np.asarray(axes[names[1]])),
                           goals=goals, points=points)
-
-
-def figure_map(fmap: FeasibilityMap, bound: float = 10.0) -> Any:
-    """The paper's Fig. 4: the interval (s) at each goal, '+' above ``bound``, '-' for none."""
-    from .plots import _pyplot
-
-    plt = _pyplot()
-    totals = fmap.totals()
-    v0, v1 = fmap.values
-    present = np.zeros_like(totals, dtype=bool)  # the start is no goal: its cell stays blank
-    i0, i1 = (fmap.joint_names.index(a) for a in fmap.axes)
-    for g in fmap.goals:
-        present[int(np.argmin(np.abs(v0 - g[i0]))), int(np.argmin(np.abs(v1 - g[i1])))] = True
-    fig, ax = plt.subplots(figsize=(1.0 + 0.42 * len(v0), 1.0 + 0.3 * len(v1)))
-    shown = np.where(totals <= bound, totals, np.nan)
-    mesh = ax.imshow(shown.T, origin="lower", aspect="auto", cmap="viridis_r",
-                     extent=(v0[0] - 0.5 * _step(v0), v0[-1] + 0.5 * _step(v0),
-                             v1[0] - 0.5 * _step(v1), v1[-1] + 0.5 * _step(v1)))
-    for i, a in enumerate(v0):
-        for j, b in enumerate(v1):
-            t = totals[i, j]
-            if not present[i, j]:
-                txt = "start"
-            else:
-                txt = "-" if np.isnan(t) else ("+" if t > bound else f"{t:.1f}")
-            ax.text(a, b, txt, ha="center", va="center", fontsize=6)
-    fig.colorbar(mesh, ax=ax, label="positioning interval (s)")
-    ax.set(xlabel=f"θ {fmap.axes[0]} (rad)", ylabel=f"θ {fmap.axes[1]} (rad)",
-           title=f"Fig. 4: positioning intervals ('+' > {bound:g} s, '-' no plan)")
-    fig.tight_layout()
-    return fig
-
-
-def _step(v: np.ndarray) -> float:
-    return float(v[1] - v[0]) if len(v) > 1 else 1.0

@@ -34,7 +34,7 @@ from .errors import (
 )
 
 #: Samples used to decide integrability and gravity on the passive joint (seeded, deterministic).
-CHECK_SAMPLES = 16
+ASSUMPTION_SAMPLES = 16
 #: Relative tolerance below which a variation of M with θ_p, or a gravity torque, counts as zero.
 CHECK_RTOL = 1e-9
 
@@ -175,8 +175,6 @@ class UnderactuatedRobot:
         #: Torque limits per joint (N m or N) from the URDF effort; inf where none (or 0).
         self.effort_limit = np.where(eff > 0, eff, np.inf)
         self._pools: dict[int, pin.ModelPool] = {}
-        #: Swing A tables already integrated (the planner's cache for maps; see planner.py).
-        self.swing_a_cache: dict[tuple[object, ...], object] = {}
         self._check_method_applies()
 
     def _gravity_free_structure(self) -> bool:
@@ -340,6 +338,30 @@ class UnderactuatedRobot:
             np.asarray(tau, float),
         ).copy()
 
+    # ---------------------------------------------------------------- kinematics
+
+    def chain_points(self, theta: np.ndarray) -> np.ndarray:
+        """World positions (m) of every joint origin and of the passive link's tip, for each
+        row of joint angles ``theta`` (m, n): (m, njoints + 1, 3), the universe first.
+
+        The tip is the passive joint's origin plus twice the vector to the centre of mass of
+        the links it carries (the far end of a uniform link such as planar_2r's).
+        """
+        theta = np.atleast_2d(np.asarray(theta, dtype=float))
+        model, data = self.model, self.model.createData()
+        pj = self.p + 1  # Pinocchio joint index of the passive joint
+        subtree = [j for j in range(pj, model.njoints) if pj in model.supports[j]]
+        masses = np.array([model.inertias[j].mass for j in subtree])
+        out = np.empty((theta.shape[0], model.njoints + 1, 3))
+        for k in range(theta.shape[0]):
+            pin.forwardKinematics(model, data, self.configuration(theta[k]))
+            for j in range(model.njoints):
+                out[k, j] = data.oMi[j].translation
+            coms = np.array([data.oMi[j].act(model.inertias[j].lever) for j in subtree])
+            com = masses @ coms / max(masses.sum(), 1e-12)
+            out[k, -1] = out[k, pj] + 2.0 * (com - out[k, pj])
+        return out
+
     # ---------------------------------------------------------------- Sec. 2 assumptions
 
     def sample_angles(self, count: int, seed: int = 0) -> np.ndarray:
@@ -351,7 +373,7 @@ class UnderactuatedRobot:
         return rng.uniform(lo, hi, size=(count, self.n))
 
     def _check_method_applies(self) -> None:
-        thetas = self.sample_angles(CHECK_SAMPLES)
+        thetas = self.sample_angles(ASSUMPTION_SAMPLES)
         p = self.p
         # m_pp > 0: something beyond the passive joint must have inertia about its axis.
         Ms = np.array([self.mass_matrix(t) for t in thetas])

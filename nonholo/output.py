@@ -15,19 +15,27 @@ import numpy as np
 
 from .errors import InputError
 
+#: Suffixes of sample files, figures and HTML replays.
 SUFFIXES = (".npz", ".csv")
+FIGURE_SUFFIXES = (".png", ".svg")
+HTML_SUFFIXES = (".html", ".htm")
 
 
-def check_output_path(path: str | Path) -> Path:
-    """Refuse, before any work, an output path we could not write."""
+def check_output_path(path: str | Path, suffixes: tuple[str, ...] = SUFFIXES,
+                      what: str = "output file") -> Path:
+    """Refuse, before any work, an output path we could not write: a name not ending in one
+    of ``suffixes``, a missing folder, a folder in place of a file. ``what`` names the file in
+    the message (e.g. ``"figure file"``, ``"--csv"``)."""
     path = Path(path)
-    if path.suffix.lower() not in SUFFIXES:
-        raise InputError(f"output file {path}: the name must end in .npz or .csv")
+    if path.suffix.lower() not in suffixes:
+        names = [s for s in suffixes if s != ".htm"]
+        ends = " or ".join([", ".join(names[:-1]), names[-1]] if len(names) > 1 else names)
+        raise InputError(f"{what} {path}: the name must end in {ends}")
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.is_dir():
-        raise InputError(f"output file {path}: folder {parent} does not exist; create it first")
+        raise InputError(f"{what} {path}: folder {parent} does not exist; create it first")
     if path.is_dir():
-        raise InputError(f"output file {path} is a folder; give a file name")
+        raise InputError(f"{what} {path} is a folder; give a file name")
     return path
 
 

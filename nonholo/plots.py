@@ -6,121 +6,29 @@
 - Fig. 6: a strip of arm postures, seen from above.
 - Fig. 7: the tracking error e_p against time, one line per controller.
 
-Everything here reads a :class:`PlanArrays` (what ``nonholo plan --out FILE.npz`` stores), so
-``nonholo plot FILE.npz`` needs no robot and no re-planning. matplotlib is imported lazily
-(the ``plot`` extra).
+Everything here reads a :class:`~nonholo.planfile.PlanFile` (what ``nonholo plan --out
+FILE.npz`` stores), so ``nonholo plot FILE.npz`` needs no robot and no re-planning; the Fig. 4
+map reads a :class:`~nonholo.maps.FeasibilityMap`. matplotlib is imported lazily (the ``plot``
+extra).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import io
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .errors import InputError
+from .output import FIGURE_SUFFIXES, atomic_write_bytes, check_output_path
+from .results import Phase
 
 if TYPE_CHECKING:
-    from .planner import Plan
+    from .maps import FeasibilityMap
+    from .planfile import PlanFile
 
 PHASE_COLOURS = ("#d0e4f7", "#f7ecd0", "#d7f0d2")
-PHASE_NAMES = ("Swing A", "free rotation", "Swing B")
-
-
-@dataclass(frozen=True)
-class PlanArrays:
-    """A plan as plain arrays (SI units, rad): samples, s-tables and the scalars of Sec. 3.2."""
-
-    joints: list[str]
-    passive: int
-    t: np.ndarray
-    q: np.ndarray
-    dq: np.ndarray
-    ddq: np.ndarray
-    tau: np.ndarray
-    phase: np.ndarray
-    s: np.ndarray  # nodes of Swing A's s-table (and of Swing B's, unless ``s_b`` says)
-    table_a: np.ndarray  # (2, m): θ_p(s), dθ_p/ds of Swing A (κ = 1)
-    table_b: np.ndarray  # (2, m): the same for Swing B, shifted by 2π·turns
-    active_a: np.ndarray  # (2, m, n-1): θ_a(s), dθ_a/ds of Swing A
-    active_b: np.ndarray
-    kappa: np.ndarray  # (κ_A, κ_B)
-    durations: np.ndarray  # (swing A, free, swing B)
-    points: np.ndarray  # (m, k, 3): positions of the joints and the passive link's tip
-    #: Nodes of Swing B's s-table: profiles with kinks put theirs elsewhere (older files: ``s``).
-    s_b: np.ndarray | None = None
-
-    @classmethod
-    def from_plan(cls, plan: Plan, rate: float = 1000.0) -> PlanArrays:
-        r = plan.robot
-        smp = plan.sample_rate(rate)
-        shift = 2 * np.pi * plan.turns
-        act = []
-        for sw, s in ((plan.swing_a, plan.path_a.s), (plan.swing_b, plan.path_b.s)):
-            f, df = sw.profile.f(s), sw.profile.df(s)
-            act.append(np.stack([sw.start + np.outer(f, sw.delta), np.outer(df, sw.delta)]))
-        d = plan.durations
-        return cls(
-            joints=list(r.joint_names), passive=r.p, t=smp.t, q=smp.q, dq=smp.dq, ddq=smp.ddq,
-            tau=smp.tau, phase=smp.phase, s=plan.path_a.s, s_b=plan.path_b.s,
-            table_a=np.stack([plan.path_a.theta[0], plan.path_a.dtheta[0]]),
-            table_b=np.stack([plan.path_b.theta[0] + shift, plan.path_b.dtheta[0]]),
-            active_a=act[0], active_b=act[1],
-            kappa=np.array([plan.kappa_a, plan.kappa_b]),
-            durations=np.array([d.swing_a, d.free, d.swing_b]),
-            points=chain_points(plan, smp.q),
-        )
-
-    def arrays(self) -> dict[str, np.ndarray]:
-        """Everything but ``joints``, for ``np.savez``."""
-        return {k: np.asarray(v) for k, v in self.__dict__.items()
-                if k != "joints" and v is not None}
-
-    @classmethod
-    def load(cls, path: str | Path) -> PlanArrays:
-        """Read a plan written by ``nonholo plan --out FILE.npz``."""
-        path = Path(path)
-        if not path.is_file():
-            raise InputError(f"plan file not found: {path}")
-        try:
-            with np.load(path) as z:
-                data = {k: z[k] for k in z.files}
-        except Exception as exc:
-            raise InputError(f"{path} is not a plan file written by 'nonholo plan --out "
-                             f"FILE.npz' ({exc})") from exc
-        fields = [f for f in cls.__dataclass_fields__ if f != "joints"]
-        data.setdefault("s_b", data.get("s"))  # written before Swing B had its own nodes
-        missing = [f for f in fields if f not in data]
-        if missing:
-            raise InputError(f"{path} lacks {', '.join(missing)}: write it with "
-                             "'nonholo plan --out FILE.npz'")
-        return cls(joints=[str(j) for j in data["joints"]],
-                   **{f: (int(data[f]) if f == "passive" else data[f]) for f in fields})
-
-
-def chain_points(plan: Plan, q: np.ndarray) -> np.ndarray:
-    """World positions (m) of every joint and of the passive link's tip, per sample.
-
-    The tip is the passive joint's origin plus twice the vector to the centre of mass of the
-    links it carries (the far end of a uniform link such as planar_2r's).
-    """
-    import pinocchio as pin
-
-    r = plan.robot
-    model, data = r.model, r.model.createData()
-    pj = r.p + 1  # Pinocchio joint index of the passive joint
-    subtree = [j for j in range(pj, model.njoints) if pj in model.supports[j]]
-    out = np.empty((q.shape[0], model.njoints + 1, 3))
-    for k in range(q.shape[0]):
-        pin.forwardKinematics(model, data, r.configuration(q[k]))
-        for j in range(model.njoints):
-            out[k, j] = data.oMi[j].translation
-        masses = np.array([model.inertias[j].mass for j in subtree])
-        coms = np.array([data.oMi[j].act(model.inertias[j].lever) for j in subtree])
-        com = masses @ coms / max(masses.sum(), 1e-12)
-        out[k, -1] = out[k, pj] + 2.0 * (com - out[k, pj])
-    return out
 
 
 def _pyplot() -> Any:
@@ -134,15 +42,15 @@ def _pyplot() -> Any:
     return plt
 
 
-def _shade(ax: Any, arr: PlanArrays) -> None:
+def _shade(ax: Any, arr: PlanFile) -> None:
     t0 = 0.0
-    for dur, colour, name in zip(arr.durations, PHASE_COLOURS, PHASE_NAMES):
+    for dur, colour, name in zip(arr.durations, PHASE_COLOURS, (Phase.SWING_A.label, Phase.FREE.label, Phase.SWING_B.label)):
         if dur > 0:
             ax.axvspan(t0, t0 + dur, color=colour, lw=0, label=name)
         t0 += dur
 
 
-def figure_state_space(arr: PlanArrays) -> Any:
+def figure_state_space(arr: PlanFile) -> Any:
     """Figs. 1 and 2: θ against θ̇ for the first active joint and for the passive joint."""
     plt = _pyplot()
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.5))
@@ -172,17 +80,17 @@ def figure_state_space(arr: PlanArrays) -> Any:
     return fig
 
 
-def figure_time_histories(arr: PlanArrays) -> Any:
+def figure_time_histories(arr: PlanFile) -> Any:
     """Fig. 5: joint angles, rates and active torques against time, phases shaded."""
     plt = _pyplot()
     fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
-    for ax, data, label in ((axes[0], arr.q, "θ (rad)"), (axes[1], arr.dq, "θ̇ (rad/s)"),
-                            (axes[2], arr.tau, "τ (N m)")):
+    for ax, data, label in ((axes[0], arr.samples.q, "θ (rad)"), (axes[1], arr.samples.dq, "θ̇ (rad/s)"),
+                            (axes[2], arr.samples.tau, "τ (N m)")):
         _shade(ax, arr)
         for j, name in enumerate(arr.joints):
-            if data is arr.tau and j == arr.passive:
+            if data is arr.samples.tau and j == arr.passive:
                 continue
-            ax.plot(arr.t, data[:, j], label=name + (" (passive)" if j == arr.passive else ""))
+            ax.plot(arr.samples.t, data[:, j], label=name + (" (passive)" if j == arr.passive else ""))
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8, ncol=2)
@@ -192,11 +100,11 @@ def figure_time_histories(arr: PlanArrays) -> Any:
     return fig
 
 
-def figure_postures(arr: PlanArrays, count: int = 16) -> Any:
+def figure_postures(arr: PlanFile, count: int = 16) -> Any:
     """Fig. 6: arm postures seen from above (x–y), from start (light) to goal (dark)."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6, 6))
-    idx = np.unique(np.linspace(0, len(arr.t) - 1, count).round().astype(int))
+    idx = np.unique(np.linspace(0, len(arr.samples.t) - 1, count).round().astype(int))
     cmap = plt.get_cmap("viridis")
     for n, k in enumerate(idx):
         pts = arr.points[k]
@@ -226,22 +134,47 @@ def figure_tracking_error(curves: dict[str, tuple[np.ndarray, np.ndarray]]) -> A
     return fig
 
 
+def figure_map(fmap: FeasibilityMap, bound: float = 10.0) -> Any:
+    """The paper's Fig. 4: the interval (s) at each goal, '+' above ``bound``, '-' for none."""
+    plt = _pyplot()
+    totals = fmap.totals()
+    v0, v1 = fmap.values
+    present = np.zeros_like(totals, dtype=bool)  # the start is no goal: its cell stays blank
+    i0, i1 = (fmap.joint_names.index(a) for a in fmap.axes)
+    for g in fmap.goals:
+        present[int(np.argmin(np.abs(v0 - g[i0]))), int(np.argmin(np.abs(v1 - g[i1])))] = True
+    fig, ax = plt.subplots(figsize=(1.0 + 0.42 * len(v0), 1.0 + 0.3 * len(v1)))
+    shown = np.where(totals <= bound, totals, np.nan)
+    mesh = ax.imshow(shown.T, origin="lower", aspect="auto", cmap="viridis_r",
+                     extent=(v0[0] - 0.5 * _step(v0), v0[-1] + 0.5 * _step(v0),
+                             v1[0] - 0.5 * _step(v1), v1[-1] + 0.5 * _step(v1)))
+    for i, a in enumerate(v0):
+        for j, b in enumerate(v1):
+            t = totals[i, j]
+            if not present[i, j]:
+                txt = "start"
+            else:
+                txt = "-" if np.isnan(t) else ("+" if t > bound else f"{t:.1f}")
+            ax.text(a, b, txt, ha="center", va="center", fontsize=6)
+    fig.colorbar(mesh, ax=ax, label="positioning interval (s)")
+    ax.set(xlabel=f"θ {fmap.axes[0]} (rad)", ylabel=f"θ {fmap.axes[1]} (rad)",
+           title=f"Fig. 4: positioning intervals ('+' > {bound:g} s, '-' no plan)")
+    fig.tight_layout()
+    return fig
+
+
+def _step(v: np.ndarray) -> float:
+    return float(v[1] - v[0]) if len(v) > 1 else 1.0
+
+
 FIGURES = {"state": figure_state_space, "time": figure_time_histories,
            "postures": figure_postures}
 
 
 def save(fig: Any, path: str | Path) -> Path:
     """Save a figure as PNG or SVG (by extension), whole or not at all."""
-    import io
-
-    from .output import atomic_write_bytes
-
-    path = Path(path)
+    path = check_output_path(path, FIGURE_SUFFIXES, "figure file")
     fmt = path.suffix.lower().lstrip(".")
-    if fmt not in ("png", "svg"):
-        raise InputError(f"figure file {path}: the name must end in .png or .svg")
-    if not (path.parent if str(path.parent) else Path(".")).is_dir():
-        raise InputError(f"figure file {path}: folder {path.parent} does not exist")
     buf = io.BytesIO()
     fig.savefig(buf, format=fmt, dpi=110)
     atomic_write_bytes(path, buf.getvalue())

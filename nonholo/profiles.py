@@ -28,7 +28,7 @@ from typing import Protocol
 
 import numpy as np
 
-TWO_PI = 2.0 * np.pi
+from .constants import TWO_PI
 
 
 class Profile(Protocol):

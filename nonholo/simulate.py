@@ -1,111 +1,25 @@
-"""Independent forward simulation (Pinocchio ABA) of a plan's torques.
+"""Simulation of a plan on a "true" robot that may differ from the model (Sec. 4, Sec. 5).
 
-This is the check that the plan is physics and not only algebra: the arm is integrated from
-rest at the start with the planned active torques τ_a(t) (RNEA on the plan) and τ_p = 0, by
-Pinocchio's articulated-body algorithm and scipy's DOP853 at a tight tolerance, split at the
-phase boundaries. Nothing of Eq. 8 or of the planner's integrator is reused.
-
-Within each phase the planned τ_a(t) is smooth; it is sampled at ``torque_rate`` Hz and
-interpolated by a cubic spline (error of order 1e-10 N m at 4 kHz), which keeps each right-hand
-side evaluation to one ABA call.
+:func:`simulate` runs a controller (:mod:`nonholo.feedback`) at a control period with a
+zero-order hold, on a robot whose masses and inertias may be off, with torque noise and
+encoder quantisation. The open-loop replay of a plan's torques is
+:func:`~nonholo.replay.simulate_open_loop` (re-exported here).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.integrate import solve_ivp
-from scipy.interpolate import CubicSpline
 
+from .constants import TWO_PI
 from .errors import InputError
+from .feedback import Controller, Gains
 from .model import UnderactuatedRobot
-from .planner import CHECK_SAMPLES, TWO_PI, Samples
+from .replay import simulate_open_loop, torque_splines
+from .results import Plan, Samples
 
-#: The most knots of a torque spline per piece of a plan.
-TORQUE_KNOTS = 100_000
-
-if TYPE_CHECKING:
-    from .feedback import Gains
-    from .planner import Plan
-
-
-def torque_splines(plan: Plan, torque_rate: float = 4000.0) -> list[CubicSpline]:
-    """The plan's applied torques (τ_p = 0) as one cubic spline per piece between the plan's
-    breaks (:meth:`~nonholo.planner.Plan.breaks`: phases, and the profiles' kinks, where the
-    torque may jump), in time (s -> N m)."""
-    bounds = plan.breaks()
-    out = []
-    for lo, hi in zip(bounds[:-1], bounds[1:]):
-        # At most TORQUE_KNOTS knots a piece: the torques of a motion of hours vary slowly.
-        m = min(max(int(np.ceil((hi - lo) * torque_rate)), 4), TORQUE_KNOTS) + 1
-        t = np.linspace(lo, hi, m)
-        smp = plan.sample(t)
-        # At a break, sample the side of the piece itself (the right limit at its start, the
-        # left limit at its end): the torque may jump there.
-        if hi > lo:
-            inner = plan.sample(np.array([lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo)]))
-            smp.tau[0], smp.tau[-1] = inner.tau[0], inner.tau[1]
-        tau = smp.tau
-        tau[:, plan.robot.p] = 0.0
-        out.append(CubicSpline(t, tau, axis=0) if hi > lo else None)
-    return out
-
-
-def simulate_open_loop(
-    plan: Plan, *, rtol: float = 1e-11, atol: float = 1e-11, rate: float = 1000.0,
-    torque_rate: float = 4000.0,
-) -> Samples:
-    """Simulate ``plan`` open loop; return samples at ``rate`` Hz (and at the final time).
-
-    The returned ``tau`` is the applied torque (τ_p = 0), ``ddq`` the simulated acceleration.
-    """
-    robot = plan.robot
-    n = robot.n
-
-    splines = torque_splines(plan, torque_rate)
-    d = plan.durations
-    bounds = plan.breaks()
-
-    def applied(t: float) -> np.ndarray:
-        k = min(max(int(np.searchsorted(bounds, t, side="right")) - 1, 0), len(splines) - 1)
-        while splines[k] is None:
-            k -= 1 if k > 0 else -1
-        return splines[k](t)
-
-    current: list[CubicSpline] = []
-
-    def rhs(t: float, y: np.ndarray) -> np.ndarray:
-        q, dq = y[:n], y[n:]
-        return np.concatenate([dq, robot.forward_dynamics(q, dq, current[0](t))])
-
-    T = d.total
-    rate = min(rate, CHECK_SAMPLES / max(T, 1e-12))  # a motion of hours: fewer outputs
-    m = int(np.floor(T * rate + 1e-9)) + 1
-    t_out = np.arange(m) / rate
-    if t_out[-1] < T:
-        t_out = np.append(t_out, T)
-    y = np.concatenate([plan.start, np.zeros(n)])
-    ys = np.empty((t_out.size, 2 * n))
-    for k, (lo, hi) in enumerate(zip(bounds[:-1], bounds[1:])):
-        sel = (t_out >= lo) & ((t_out < hi) | ((hi == T) & (t_out <= hi)))
-        if hi <= lo:
-            continue
-        current[:] = [splines[k]]
-        sol = solve_ivp(rhs, (lo, hi), y, method="DOP853", rtol=rtol, atol=atol,
-                        dense_output=True)
-        if not sol.success:  # pragma: no cover
-            raise RuntimeError(f"forward simulation failed: {sol.message}")
-        if sel.any():
-            ys[sel] = sol.sol(t_out[sel]).T
-        y = sol.y[:, -1]
-    ys[-1] = y
-    q, dq = ys[:, :n], ys[:, n:]
-    tau = np.array([applied(t) for t in t_out])
-    ddq = np.array([robot.forward_dynamics(q[k], dq[k], tau[k]) for k in range(t_out.size)])
-    phase = plan.sample(t_out).phase
-    return Samples(t=t_out, q=q, dq=dq, ddq=ddq, tau=tau, phase=phase)
+__all__ = ["Simulation", "perturbed", "simulate", "simulate_open_loop", "torque_splines"]
 
 
 # ------------------------------------------------------------------------- closed loop
@@ -137,8 +51,8 @@ class Simulation:
     """A closed-loop (or feed-forward) simulation sampled at the control rate.
 
     Attributes:
-        samples: t, q, dq, ddq (true), tau (applied), phase (0 Swing A, 1 free, 2 Swing B,
-            3 rest) as for a plan.
+        samples: t, q, dq, ddq (true), tau (applied), phase (:class:`~nonholo.results.Phase`)
+            as for a plan.
         e_p, de_p: the controller's passive path error (rad) and its rate (rad/s).
         law: the law in force at each sample (codes of :data:`nonholo.feedback.LAW_NAMES`).
         goal: the goal the passive angle is compared with (unwrapped as the plan's).
@@ -195,8 +109,6 @@ def simulate(
         max_time: Stop here at the latest (default: 3× the plan's total + 5 s).
         seed: Seed of the noise.
     """
-    from .feedback import Controller
-
     if not period > 0:
         raise InputError(f"control period must be positive, got {period}")
     model_robot = plan.robot
@@ -225,7 +137,6 @@ def simulate(
     alpha = period / (0.005 + period)
     rows_t, rows_q, rows_dq, rows_ddq, rows_tau = [], [], [], [], []
     rows_e, rows_de, rows_law, rows_phase = [], [], [], []
-    phase_code = {"a": 0, "free": 1, "b": 2, "rest": 3}
     t, finished_at = 0.0, None
     k = 0
     while True:
@@ -249,7 +160,7 @@ def simulate(
         rows_e.append(ctrl.e_p)
         rows_de.append(ctrl.de_p)
         rows_law.append(ctrl.code)
-        rows_phase.append(phase_code[ctrl.phase])
+        rows_phase.append(int(ctrl.phase))
         if ctrl.finished and finished_at is None:
             finished_at = t
         if (finished_at is not None and t >= finished_at + settle) or t >= max_time:

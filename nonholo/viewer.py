@@ -20,17 +20,18 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .errors import InputError
-from .output import atomic_write_bytes
+from .output import HTML_SUFFIXES, atomic_write_bytes, check_output_path
+from .results import Phase
 
 if TYPE_CHECKING:
     from .model import UnderactuatedRobot
-    from .planner import Plan
+    from .results import Plan
     from .simulate import Simulation
 
 ROOT = "nonholo"
 GHOST_START = (0.25, 0.55, 1.0, 0.3)
 GHOST_GOAL = (0.2, 0.85, 0.35, 0.3)
-PHASES = ("Swing A", "free rotation", "Swing B", "at rest")
+PHASES = tuple(ph.label for ph in Phase)
 
 
 def visual_geometry(robot: UnderactuatedRobot) -> Any:
@@ -106,11 +107,7 @@ class Replay:
 
     def write_html(self, path: str | Path) -> Path:
         """Write :meth:`html` to ``path`` (whole or not at all)."""
-        path = Path(path)
-        if path.suffix.lower() not in (".html", ".htm"):
-            raise InputError(f"HTML file {path}: the name must end in .html")
-        if not (path.parent if str(path.parent) else Path(".")).is_dir():
-            raise InputError(f"HTML file {path}: folder {path.parent} does not exist")
+        path = check_output_path(path, HTML_SUFFIXES, "HTML file")
         atomic_write_bytes(path, self.html().encode())
         return path
 
@@ -154,7 +151,6 @@ def show(plan: Plan, simulation: Simulation | None = None, *, rate: float = 30.0
     from meshcat.animation import Animation
     from pinocchio.visualize import MeshcatVisualizer
 
-    from .plots import chain_points
 
     robot = plan.robot
     geom = visual_geometry(robot)
@@ -185,7 +181,7 @@ def show(plan: Plan, simulation: Simulation | None = None, *, rate: float = 30.0
         ghost.display(robot.configuration(angles))
 
     # the passive link's tip, and the camera framed on the reach
-    pts = chain_points(plan, plan.sample_rate(200.0).q if simulation is None else q)
+    pts = robot.chain_points(plan.sample_rate(200.0).q if simulation is None else q)
     tip = pts[:, -1]
     vis[ROOT]["tip_path"].set_object(mg.Line(mg.PointsGeometry(tip.T.astype(np.float32)),
                                              mg.LineBasicMaterial(color=0xCC2222)))

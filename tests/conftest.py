@@ -11,7 +11,7 @@ settings.register_profile("nonholo", derandomize=True, deadline=None)
 settings.load_profile("nonholo")
 
 import nonholo
-from nonholo.cli import PAPER_GOAL, PAPER_START
+from nonholo.constants import PAPER_GOAL, PAPER_START
 
 
 @pytest.fixture(scope="session")
@@ -22,7 +22,7 @@ def planar_2r() -> nonholo.UnderactuatedRobot:
 @pytest.fixture(scope="session")
 def paper_plan_grid(planar_2r: nonholo.UnderactuatedRobot) -> nonholo.Plan:
     """Fig. 5 with the paper's own search (θ_a0 ± π at π/180, no refinement)."""
-    return nonholo.plan(planar_2r, PAPER_START, PAPER_GOAL, refine=False)
+    return nonholo.plan(planar_2r, PAPER_START, PAPER_GOAL, search_options=nonholo.SearchOptions(mode="grid"))
 
 
 @pytest.fixture(scope="session")

@@ -12,9 +12,7 @@ import contextlib
 import io
 import json
 import math
-import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +20,9 @@ import pytest
 
 import nonholo.cli as cli
 from nonholo.cli import build_parser, main
-from urdf_chains import _joint, _link, _robot, two_link
+from helpers import _joint, _link, assert_one_line_refusal, console, two_link
+from helpers import run_cli as run
+from helpers import write_urdf as _write_urdf
 
 SHIPPED_2R = Path(__file__).resolve().parents[1] / "urdf" / "planar_2r.urdf"
 PAPER_START = ["0", "0"]
@@ -32,12 +32,10 @@ OTHER6 = ["0", "0.5", "0", "0", "0", "0"]
 
 
 # ----------------------------------------------------------------------------- URDF builders
-# Chains from urdf_chains.py, written to files.
+# Chains from helpers.py, written to files.
 
 def write_urdf(tmp_path: Path, name: str, body: str) -> str:
-    path = tmp_path / f"{name}.urdf"
-    path.write_text(_robot(name, body))
-    return str(path)
+    return str(_write_urdf(tmp_path, name, body))
 
 
 URDFS = {
@@ -71,28 +69,6 @@ def urdf_file(tmp_path: Path, kind: str) -> str:
 
 
 # ----------------------------------------------------------------------------- helpers
-
-def run(argv: list[str], capfd: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
-    """main(argv) in-process; stdout and stderr captured at the file descriptors."""
-    code = main(argv)
-    out, err = capfd.readouterr()
-    return code, out, err
-
-
-def assert_one_line_refusal(code: int | None, out: str, err: str, *needles: str,
-                            prefix: tuple[str, ...] = ("nonholo: error: ",)) -> str:
-    assert code == 2, f"exit code {code}; stderr: {err!r}"
-    assert "Traceback" not in err and "Traceback" not in out
-    lines = err.splitlines()
-    assert len(lines) == 1, f"expected one line on stderr, got {len(lines)}: {err!r}"
-    assert err.endswith("\n")
-    line = lines[0]
-    assert line.startswith(prefix), line
-    for needle in needles:
-        assert needle in line, f"{needle!r} not in {line!r}"
-    assert out == "", f"nothing on stdout for a refusal, got {out!r}"
-    return line
-
 
 def plan_args(*rest: str, robot: str = "planar_2r", start=PAPER_START, goal=PAPER_GOAL
               ) -> list[str]:
@@ -283,12 +259,6 @@ def test_minus_inf_angle_is_refused_as_not_finite(capfd) -> None:
 
 # ----------------------------------------------------------------------------- real processes
 
-def _console() -> list[str]:
-    exe = (shutil.which("nonholo", path=str(Path(sys.executable).parent))
-           or shutil.which("nonholo"))
-    return [exe] if exe else [sys.executable, "-m", "nonholo.cli"]
-
-
 PROCESS_CASES = {
     "unknown-robot": (plan_args(robot="nosuchrobot"), ("unknown robot 'nosuchrobot'",)),
     "goal-nan": (plan_args(goal=["nan", "1"]), ("goal:", "finite", "nan")),
@@ -304,7 +274,7 @@ PROCESS_CASES = {
 def processes(tmp_path_factory) -> dict[str, subprocess.CompletedProcess]:
     """Run every PROCESS_CASES command line as a real process, all at once."""
     cwd = tmp_path_factory.mktemp("cli_processes")
-    procs = {name: subprocess.Popen(_console() + argv, cwd=cwd, stdout=subprocess.PIPE,
+    procs = {name: subprocess.Popen(console() + argv, cwd=cwd, stdout=subprocess.PIPE,
                                     stderr=subprocess.PIPE, text=True)
              for name, (argv, _) in PROCESS_CASES.items()}
     done = {}

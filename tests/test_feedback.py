@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 import nonholo
-from nonholo.cli import PAPER_GOAL, main
+from nonholo.cli import main
+from nonholo.constants import PAPER_GOAL
 from nonholo.feedback import LAW_BLEND, LAW_EQ28, LAW_HOLD, LAW_TIME, LAW_TRACK, DesiredPath
 from nonholo.simulate import perturbed, simulate
 
@@ -167,10 +168,11 @@ def test_min_free_margin_avoids_a_full_turn_wait(planar_2r, paper_plan):
     before Swing A ends and the controller waits a full turn. A 0.05 s margin avoids it."""
     late = simulate(paper_plan, "feedback", passive_error=0.05)
     assert late.samples.t[-1] > paper_plan.durations.total + 3.0  # waited about a turn
-    p = nonholo.plan(planar_2r, [0, 0], PAPER_GOAL, min_free=0.05)
+    p = nonholo.plan(planar_2r, [0, 0], PAPER_GOAL,
+                     search_options=nonholo.SearchOptions(min_free=0.05))
     assert p.durations.free >= 0.05 - 1e-9 and p.check.final_error < 1e-4
     on_time = simulate(p, "feedback", passive_error=0.05)
     assert on_time.samples.t[-1] < p.durations.total + 1.0
     assert on_time.final_error < 0.01
     with pytest.raises(nonholo.InputError, match="min_free"):
-        nonholo.plan(planar_2r, [0, 0], PAPER_GOAL, min_free=-1.0)
+        nonholo.SearchOptions(min_free=-1.0)

@@ -52,7 +52,6 @@ from __future__ import annotations
 import math
 import os
 import random
-import shutil
 import signal
 import stat
 import subprocess
@@ -65,19 +64,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from urdf_chains import _joint, _link, _robot, two_link
+from helpers import (_joint, _link, assert_one_line_refusal, console, refused, run_cli,
+                     two_link, write_urdf)
 
 import nonholo
-from nonholo.cli import main
 from nonholo.errors import (
     InputError,
-    NonholoError,
     NoPlanError,
     UnsupportedRobotError,
 )
 from nonholo.integrate import RK4
-from nonholo.limits import make_limits
-from nonholo.planner import Problem, connect
+from nonholo.connection import connect
+from nonholo.constraints import make_constraints
+from nonholo.problem import Problem
 from nonholo.robots import load, load_urdf, read_urdf
 
 PAPER_START = ["0", "0"]
@@ -85,45 +84,6 @@ PAPER_GOAL = ["0.524", "1.571"]
 
 
 # ----------------------------------------------------------------------------- helpers
-
-def refused(exc_type: type[Exception], func, *args, **kwargs) -> str:
-    """Call ``func``; require exactly ``exc_type`` and a one-line message; return it."""
-    with pytest.raises(NonholoError) as info:
-        func(*args, **kwargs)
-    assert type(info.value) is exc_type, f"{type(info.value).__name__}: {info.value}"
-    msg = str(info.value)
-    assert msg and "\n" not in msg
-    return msg
-
-
-def run_cli(argv: list[str], capfd) -> tuple[int, str, str]:
-    code = main(argv)
-    out, err = capfd.readouterr()
-    return code, out, err
-
-
-def assert_one_line_refusal(code, out: str, err: str, *needles: str) -> str:
-    assert code == 2, f"exit code {code}; stderr {err!r}"
-    assert "Traceback" not in err and "Traceback" not in out
-    lines = err.splitlines()
-    assert len(lines) == 1 and err.endswith("\n"), err
-    assert lines[0].startswith("nonholo: error: "), lines[0]
-    for needle in needles:
-        assert needle in lines[0], f"{needle!r} not in {lines[0]!r}"
-    assert out == ""
-    return lines[0]
-
-
-def console() -> list[str]:
-    exe = shutil.which("nonholo", path=str(Path(sys.executable).parent))
-    return [exe] if exe else [sys.executable, "-m", "nonholo.cli"]
-
-
-def write_urdf(folder: Path, name: str, body: str) -> Path:
-    path = folder / f"{name}.urdf"
-    path.write_text(_robot(name, body))
-    return path
-
 
 def spherical_urdf(folder: Path) -> Path:
     """Two planar links, then a spherical joint (not a URDF type; tools that accept it give
@@ -265,7 +225,7 @@ def test_cli_refusal_real_process(name: str, real_processes, tmp_path: Path) -> 
     pytest.param("planar_3r", {"span": math.nan}, "span", id="3r-span-nan"),
     pytest.param("planar_2r", {"min_free": -1.0}, "min_free", id="2r-min-free-negative"),
     pytest.param("planar_2r", {"min_free": math.nan}, "min_free", id="2r-min-free-nan"),
-    pytest.param("planar_2r", {"search_steps": 0}, "step", id="2r-search-steps-zero"),
+    pytest.param("planar_2r", {"ranking_steps": 0}, "ranking_steps", id="2r-ranking-steps-zero"),
 ])
 def test_bad_search_parameters_are_input_errors(robot_name, kwargs, needle) -> None:
     """plan()'s own keyword arguments are input too: a typed InputError naming the argument,
@@ -273,8 +233,9 @@ def test_bad_search_parameters_are_input_errors(robot_name, kwargs, needle) -> N
     validated already)."""
     robot = nonholo.load(robot_name)
     start, goal = ([0, 0], [0.524, 1.571]) if robot.n == 2 else ([0, 0, 0], [0.6, -0.4, 1.2])
-    msg = refused(InputError, nonholo.plan, robot, start, goal, integrator=RK4(64),
-                  verify=False, **kwargs)
+    msg = refused(InputError, lambda: nonholo.plan(
+        robot, start, goal, integrator=RK4(64), verify=False,
+        search_options=nonholo.SearchOptions(**kwargs)))
     assert needle in msg
 
 
@@ -361,7 +322,7 @@ LOOP_CHILD = textwrap.dedent('''
 
 def _plan_argv(out: Path) -> list[str]:
     return ["plan", "--robot", "planar_2r", "--start", *PAPER_START, "--goal", *PAPER_GOAL,
-            "--steps", "64", "--no-refine", "--out", str(out)]
+            "--steps", "64", "--search", "grid", "--out", str(out)]
 
 
 def _old_npz(path: Path) -> bytes:
@@ -542,7 +503,7 @@ def strict_numpy():
 
 def _problem(robot, start, goal, steps: int = 64) -> Problem:
     return Problem(robot, np.asarray(start, float), np.asarray(goal, float),
-                   make_limits(robot, 4 * np.pi), RK4(steps))
+                   make_constraints(robot, 4 * np.pi), RK4(steps))
 
 
 @pytest.mark.parametrize("robot_name, start, goal", [
@@ -578,7 +539,7 @@ def test_goal_reached_by_the_passive_joint_alone(robot_name, start, goal) -> Non
     """θ_ad = θ_a0: Swing B returns to the start posture. A plan or NoPlanError, never a plan
     whose intermediate posture is the start (a zero swing, ruled out above)."""
     robot = nonholo.load(robot_name)
-    kw = {} if robot.n == 2 else {"candidates": 64}
+    kw = {} if robot.n == 2 else {"search_options": nonholo.SearchOptions(candidates=64)}
     try:
         p = nonholo.plan(robot, start, goal, **kw)
     except NoPlanError as exc:
@@ -661,12 +622,12 @@ def test_zero_passive_rate_after_swing_a_in_the_controller(paper_plan_grid) -> N
             dtheta[r.p] = 0.0
         tau = ctrl.command(float(t), theta, dtheta, hold=1e-3)
         assert np.all(np.isfinite(tau))
-    assert ctrl.phase == "free"
+    assert ctrl.phase == nonholo.Phase.FREE
     stuck = plan.sample(T_a).q[0]
     for t in np.arange(T_a + 0.2, T_a + 1.0, 1e-2):
         tau = ctrl.command(float(t), stuck, np.zeros(r.n), hold=1e-3)
         assert np.all(np.isfinite(tau))
-        assert ctrl.phase == "free"
+        assert ctrl.phase == nonholo.Phase.FREE
         np.testing.assert_allclose(tau[r.a], r.rnea(stuck, np.zeros(r.n), np.zeros(r.n))[r.a],
                                    atol=1e-9)  # holds θ_am: gravity (here none) only
 

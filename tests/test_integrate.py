@@ -90,6 +90,6 @@ def test_plain_loop_equals_batched(planar_2r):
     mids = np.array([[-0.541], [0.8], [2.0]])
     sw = Swing(np.zeros((3, 1)), mids)
     a = integrate_swing(planar_2r, sw, np.zeros(3), integrator=nonholo.RK4(32))
-    b = integrate_swing(planar_2r, sw, np.zeros(3), integrator=nonholo.RK4(32), batched=False)
+    b = integrate_swing(planar_2r, sw, np.zeros(3), integrator=nonholo.RK4(32, kernel="plain"))
     np.testing.assert_allclose(a.theta, b.theta, rtol=0, atol=1e-13)
     np.testing.assert_allclose(a.dtheta, b.dtheta, rtol=0, atol=1e-13)

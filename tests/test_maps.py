@@ -10,8 +10,10 @@ import pytest
 
 import nonholo
 
-from nonholo.cli import PAPER_FIG5, main
-from nonholo.maps import RobotSpec, feasibility_map, parse_axis
+from nonholo.cli import main
+from nonholo.constants import PAPER_FIG5
+from nonholo.cli import parse_axis
+from nonholo.maps import RobotSpec, feasibility_map
 
 SPEC = RobotSpec(robot="planar_2r", passive="joint2")
 
@@ -70,7 +72,7 @@ def test_fig4_goal_of_fig5_gives_the_fig5_plan(fig4):
 def test_any_executor_gives_the_same_map():
     """A thread pool and the in-process loop agree (any concurrent.futures.Executor works)."""
     axes = {"joint1": np.array([0.5, 1.5]), "joint2": np.array([-1.0, 1.0])}
-    kw = dict(step=np.pi / 36, refine=False)
+    kw = dict(search_options=nonholo.SearchOptions(mode="grid", step=np.pi / 36))
     local = feasibility_map(SPEC, [0, 0], axes, workers=1, **kw)
     with ThreadPoolExecutor(2) as ex:
         threaded = feasibility_map(SPEC, [0, 0], axes, executor=ex, **kw)
@@ -81,7 +83,7 @@ def test_any_executor_gives_the_same_map():
 def test_dask_local_cluster_gives_the_same_map():
     distributed = pytest.importorskip("distributed", reason="the dask extra is not installed")
     axes = {"joint1": np.array([0.5, 1.5]), "joint2": np.array([-1.0, 1.0])}
-    kw = dict(step=np.pi / 36, refine=False)
+    kw = dict(search_options=nonholo.SearchOptions(mode="grid", step=np.pi / 36))
     local = feasibility_map(SPEC, [0, 0], axes, workers=1, **kw)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster, \
@@ -128,11 +130,9 @@ def test_batched_and_plain_plans_agree(planar_2r, goal):
     plain loop of scalar pin.rnea calls, with the default (fast) search."""
     from nonholo import plan
 
-    kw = dict(verify=False, integrator=nonholo.RK4(64))
-    planar_2r.swing_a_cache.clear()
-    a = plan(planar_2r, [0.0, 0.0], list(goal), **kw)
-    planar_2r.swing_a_cache.clear()
-    b = plan(planar_2r, [0.0, 0.0], list(goal), batched=False, **kw)
+    a = plan(planar_2r, [0.0, 0.0], list(goal), verify=False, integrator=nonholo.RK4(64))
+    b = plan(planar_2r, [0.0, 0.0], list(goal), verify=False,
+             integrator=nonholo.RK4(64, kernel="plain"))
     np.testing.assert_allclose(a.intermediate, b.intermediate, atol=1e-9, rtol=0)
     for k in ("swing_a", "free", "swing_b"):
         assert abs(getattr(a.durations, k) - getattr(b.durations, k)) < 1e-9

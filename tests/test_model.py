@@ -103,7 +103,7 @@ def test_horizontal_arm_is_known_to_be_free_of_gravity(planar_2r):
 def test_arm_with_a_horizontal_active_axis_keeps_gravity(tmp_path):
     """The structural test has teeth: a third, active joint about a horizontal axis (gravity
     torques it; the vertical passive joint still feels none) keeps gravity on."""
-    from urdf_chains import _joint, _link, _robot
+    from helpers import _joint, _link, _robot
 
     body = (_joint("j1", "continuous", "base_link", "l1") + _link("l1")
             + _joint("j2", "continuous", "l1", "l2", origin="0.3 0 0", effort=0.0) + _link("l2")

@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 import nonholo
-from nonholo.cli import PAPER_GOAL, PAPER_START, main
-from nonholo.limits import make_limits
-from nonholo.planner import Problem
+from nonholo.cli import main
+from nonholo.constants import PAPER_GOAL, PAPER_START
+from nonholo.constraints import make_constraints
+from nonholo.problem import Problem
 
 UR5_GOAL = [0.4, -0.3, 1.0, 0.2, -0.2, 0.1]
 SHIPPED = Path(__file__).resolve().parents[1] / "urdf"
@@ -26,7 +27,7 @@ def assert_verified(p: nonholo.Plan) -> None:
 
 def assert_within_limits(p: nonholo.Plan, rate: float = 2000.0) -> nonholo.Samples:
     """Position, velocity, acceleration and torque limits hold at every sample."""
-    r, lim = p.robot, p.limits
+    r, lim = p.robot, p.constraints
     smp = p.sample_rate(rate)
     assert np.all(smp.q >= lim.lower - 1e-12) and np.all(smp.q <= lim.upper + 1e-12)
     assert np.all(np.abs(smp.dq) <= lim.velocity * (1 + 1e-9) + 1e-12)
@@ -45,7 +46,7 @@ def test_ur5_elbow_passive_plan_is_verified_and_within_limits(ur5_plan):
     assert_verified(ur5_plan)
     smp = assert_within_limits(ur5_plan)
     # the UR5's elbow has limits ±π: the passive joint may not wrap, so turns = 0
-    assert np.isfinite(ur5_plan.limits.upper[2]) and ur5_plan.turns == 0
+    assert np.isfinite(ur5_plan.constraints.upper[2]) and ur5_plan.turns == 0
     np.testing.assert_allclose(smp.q[-1], UR5_GOAL, atol=1e-7)
     assert ur5_plan.search.feasible >= 1 and ur5_plan.search.candidates == 256
 
@@ -83,12 +84,12 @@ def test_refined_matches_dense_grid_on_planar_2r(planar_2r, paper_plan):
     whole ±π (full integrator), and within 2e-4 s of a 1e-5 rad grid around it: the optimum
     sits where the free rotation vanishes, an edge no coarse grid lands on, and the search
     stops just short of it (1e-4 rad at the closest)."""
-    dense = nonholo.plan(planar_2r, PAPER_START, PAPER_GOAL, step=np.pi / 1800, refine=False,
-                         verify=False)
+    dense = nonholo.plan(planar_2r, PAPER_START, PAPER_GOAL, verify=False,
+                         search_options=nonholo.SearchOptions(mode="grid", step=np.pi / 1800))
     assert dense.search.candidates == 3600
     assert paper_plan.durations.total <= dense.durations.total + 1e-9
     problem = Problem(planar_2r, np.array(PAPER_START), np.array(PAPER_GOAL),
-                      make_limits(planar_2r, 4 * np.pi), paper_plan.integrator)
+                      make_constraints(planar_2r, 4 * np.pi), paper_plan.integrator)
     theta = paper_plan.intermediate[0] + np.arange(-500, 501) * 1e-5
     local = problem.total(theta[:, None])
     assert local.min() - 1e-9 <= paper_plan.durations.total <= local.min() + 2e-4
@@ -147,7 +148,9 @@ def test_goal_outside_limits_is_refused(tmp_path):
 
 def test_search_is_deterministic_for_a_seed():
     arm = nonholo.load("planar_3r")
-    a = nonholo.plan(arm, [0, 0, 0], [0.6, -0.4, 1.2], seed=3, verify=False)
-    b = nonholo.plan(arm, [0, 0, 0], [0.6, -0.4, 1.2], seed=3, verify=False)
+    a = nonholo.plan(arm, [0, 0, 0], [0.6, -0.4, 1.2], verify=False,
+                     search_options=nonholo.SearchOptions(seed=3))
+    b = nonholo.plan(arm, [0, 0, 0], [0.6, -0.4, 1.2], verify=False,
+                     search_options=nonholo.SearchOptions(seed=3))
     np.testing.assert_array_equal(a.intermediate, b.intermediate)
     assert a.search.candidates == 256 and 0 < a.search.feasible <= 256

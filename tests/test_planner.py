@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 import nonholo
-from nonholo.cli import PAPER_FIG5, PAPER_GOAL, PAPER_START
-from nonholo.planner import connect
+from nonholo.constants import PAPER_FIG5, PAPER_GOAL, PAPER_START
+from nonholo.connection import connect
 
 
 def test_paper_search_reproduces_fig5(paper_plan_grid):
@@ -44,11 +46,12 @@ def test_independent_simulation_lands_on_goal(which, request):
 def test_independent_simulation_with_a_wrong_plan_misses():
     """The check has teeth: a plan whose Swing B is time-scaled wrongly ends far from the goal."""
     arm = nonholo.load("planar_2r", passive="joint2")
-    p = nonholo.plan(arm, PAPER_START, PAPER_GOAL, refine=False, verify=False)
-    p.kappa_b *= 1.05  # breaks Eq. 11
-    p.durations = nonholo.Durations(p.durations.swing_a, p.durations.free,
-                                    1.0 / p.kappa_b)
-    c = p.verify()
+    p = nonholo.plan(arm, PAPER_START, PAPER_GOAL, verify=False,
+                     search_options=nonholo.SearchOptions(mode="grid"))
+    kappa_b = p.kappa_b * 1.05  # breaks Eq. 11
+    p = dataclasses.replace(p, kappa_b=kappa_b, durations=nonholo.Durations(
+        p.durations.swing_a, p.durations.free, 1.0 / kappa_b))
+    c = nonholo.verify(p)
     assert c.final_error > 1e-3 or c.final_rate > 1e-2
 
 
@@ -100,7 +103,10 @@ def test_adaptive_integrator_agrees_with_rk4(planar_2r, paper_plan):
     assert p.intermediate[0] == pytest.approx(paper_plan.intermediate[0], abs=1e-4)
     assert p.durations.total == pytest.approx(paper_plan.durations.total, abs=1e-4)
     assert p.check is not None and p.check.final_error < 1e-4 and p.check.final_rate < 1e-3
-    assert p.search.evaluations < paper_plan.search.evaluations
+    # The fast search ranks with RK4 whatever the plan's integrator: only the finalists are
+    # integrated adaptively, so the search costs about what the RK4 plan's does (an adaptive
+    # ranking would cost many times more).
+    assert p.search.evaluations < 1.2 * paper_plan.search.evaluations
 
 
 def test_connect_applies_sign_condition_and_pause():

@@ -9,13 +9,14 @@ import pytest
 pytest.importorskip("matplotlib")
 
 from nonholo import plots  # noqa: E402
+from nonholo.planfile import PlanFile  # noqa: E402
 from nonholo.cli import main  # noqa: E402
 from nonholo.simulate import simulate  # noqa: E402
 
 
 @pytest.fixture(scope="module")
 def arrays(paper_plan):
-    return plots.PlanArrays.from_plan(paper_plan)
+    return PlanFile.from_plan(paper_plan)
 
 
 def _ink(path) -> float:
@@ -62,7 +63,7 @@ def test_cli_plan_file_to_figures_and_fig7(tmp_path, paper_plan, capsys):
     plan_file = tmp_path / "plan.npz"
     assert main(["plan", "--robot", "planar_2r", "--start", "0", "0", "--goal", "0.524",
                  "1.571", "--out", str(plan_file)]) == 0
-    loaded = plots.PlanArrays.load(plan_file)
+    loaded = PlanFile.load(plan_file)
     np.testing.assert_allclose(loaded.table_a[1], paper_plan.path_a.dtheta[0])
     for kind, ext in (("state", "png"), ("time", "svg"), ("postures", "png")):
         fig = tmp_path / f"{kind}.{ext}"
@@ -93,9 +94,9 @@ def test_swings_with_different_profiles_keep_their_own_nodes(planar_2r, tmp_path
     p = plan(planar_2r, [0, 0], [0.524, 1.571], profile=(BangBang(0.3), BangBang(0.6)),
              verify=False)
     assert not np.array_equal(p.path_a.s, p.path_b.s)
-    arr = plots.PlanArrays.from_plan(p)
+    arr = PlanFile.from_plan(p)
     np.savez(tmp_path / "p.npz", joints=np.array(arr.joints), **arr.arrays())
-    back = plots.PlanArrays.load(tmp_path / "p.npz")
+    back = PlanFile.load(tmp_path / "p.npz")
     np.testing.assert_array_equal(back.s, p.path_a.s)
     np.testing.assert_array_equal(back.s_b, p.path_b.s)
     sw = p.swing_b

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 import nonholo
-from nonholo.cli import PAPER_GOAL, PAPER_START, main
+from nonholo.cli import main
+from nonholo.constants import PAPER_GOAL, PAPER_START
 from nonholo.errors import InputError
 from nonholo.integrate import RK4, integrate_swing
 from nonholo.profiles import CYCLOID, BangBang, Trapezoid, make_profile, profile_grid
@@ -159,4 +160,5 @@ def test_optimized_profiles_are_never_worse_than_the_cycloid_on_fig4_goals(plana
 
 def test_optimize_profiles_with_the_exhaustive_search_is_refused(planar_2r):
     with pytest.raises(InputError, match="fast search"):
-        nonholo.plan(planar_2r, PAPER_START, PAPER_GOAL, optimize_profiles=True, refine=False)
+        nonholo.plan(planar_2r, PAPER_START, PAPER_GOAL, optimize_profiles=True,
+                     search_options=nonholo.SearchOptions(mode="grid"))

@@ -337,7 +337,7 @@ def check_plan_is_sound(robot: nonholo.UnderactuatedRobot, plan: nonholo.Plan,
     assert np.abs(smp.dq[0]).max() < 1e-12 and np.abs(smp.dq[-1]).max() < 1e-9
 
     # Limits: acceleration (the planner's), velocity and effort (the URDF's), position.
-    lim = plan.limits
+    lim = plan.constraints
     assert np.all(np.abs(smp.ddq[:, robot.a]) <= max_acc * (1 + 1e-9))
     assert np.all(np.abs(smp.dq) <= lim.velocity * (1 + 1e-6))
     assert np.all(np.abs(smp.tau[:, robot.a]) <= lim.torque * (1 + 1e-6))
@@ -601,21 +601,23 @@ def test_regression_unstable_problem_has_a_verified_plan() -> None:
     postures tried, feasible by the sign condition) gives a sound plan that passes the check
     and an accurate re-simulation. (Built from the planner's internals, Problem.evaluate and
     Plan._build, since the search cannot be told where to look.)"""
-    from nonholo.limits import make_limits
-    from nonholo.planner import Plan, Problem, SearchReport
+    from nonholo.constraints import make_constraints
+    from nonholo.problem import Problem
+    from nonholo.results import build_plan
+    from nonholo.search import SearchReport
 
     robot = UNSTABLE_ARM.load()
     start, goal = np.array(UNSTABLE_START), np.array(UNSTABLE_GOAL)
-    problem = Problem(robot, start, goal, make_limits(robot, 4 * math.pi), RK4(128))
+    problem = Problem(robot, start, goal, make_constraints(robot, 4 * math.pi), RK4(128))
     mid = np.array(UNSTABLE_GOOD_MID)
     conn, path_a, path_b = problem.evaluate(mid[None], table=True)
     assert conn.ok[0]
     report = SearchReport(method="given", candidates=1, feasible=1,
                           best_grid_total=float(conn.total[0]),
                           refined_total=float(conn.total[0]), evaluations=0)
-    plan = Plan._build(problem, mid, conn, path_a, path_b, report)
+    plan = build_plan(problem, mid, conn, path_a, path_b, report)
     check_plan_is_sound(robot, plan, start, goal, 4 * math.pi)
-    c = plan.verify()
+    c = nonholo.verify(plan)
     assert c.final_error <= FINAL_ERROR and c.final_rate <= FINAL_RATE, c
     err, rate = accurate_end(plan)
     assert err <= FINAL_ERROR and rate <= FINAL_RATE, (err, rate)
@@ -642,7 +644,8 @@ SENSITIVE_ARM = ArmSpec(
     kinds=("continuous",) * 3, passive=1, gravity=False)
 SENSITIVE_START = (-0.040391080111737754, 2.9631402222586907, -1.3479617223735876)
 SENSITIVE_GOAL = (1.5595994334482732, -0.3594680053165016, -1.8266410815424987)
-SENSITIVE_SETTINGS = {"candidates": 64, "refine": False, "integrator": RK4(1024)}
+SENSITIVE_SETTINGS = {"search_options": nonholo.SearchOptions(mode="grid", candidates=64),
+                      "integrator": RK4(1024)}
 
 
 @pytest.fixture(scope="module")
@@ -663,7 +666,7 @@ def test_regression_sensitive_plan_is_accurate(sensitive_plan) -> None:
 def test_regression_check_is_accurate_well_below_its_threshold(sensitive_plan) -> None:
     """The check decides whether plan() returns a plan: its simulation must be accurate to a
     tenth of the thresholds, so that its own error cannot flip the verdict."""
-    c = sensitive_plan.verify()
+    c = nonholo.verify(sensitive_plan)
     err, rate = accurate_end(sensitive_plan)
     assert abs(c.final_error - err) <= 0.1 * FINAL_ERROR, (c, err)
     assert abs(c.final_rate - rate) <= 0.1 * FINAL_RATE, (c, rate)

@@ -29,14 +29,14 @@ from nonholo.errors import (
 )
 from nonholo.integrate import RK4
 from nonholo.output import check_output_path, write_samples
-from nonholo.limits import make_limits
+from nonholo.constraints import make_constraints
 from nonholo.robots import load, load_urdf, read_urdf
-from urdf_chains import _joint, _link, _robot, two_link
+from helpers import _joint, _link, _robot, refused, two_link
 
 
 def check_limits(arm, acc):
     """The active acceleration limits as the planner takes them."""
-    return make_limits(arm, acc).acceleration
+    return make_constraints(arm, acc).acceleration
 
 SHIPPED_2R = Path(__file__).resolve().parents[1] / "urdf" / "planar_2r.urdf"
 
@@ -45,22 +45,12 @@ UR5_JOINTS = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint",
 
 
 # ----------------------------------------------------------------------------- URDF builders
-# Chains from urdf_chains.py, written to files.
+# Chains from helpers.py, written to files.
 
 def _write(tmp_path: Path, name: str, body: str) -> Path:
     path = tmp_path / f"{name}.urdf"
     path.write_text(_robot(name, body))
     return path
-
-
-def refused(exc_type: type[Exception], func, *args, **kwargs) -> str:
-    """Call ``func``, require exactly ``exc_type`` (not a parent or sibling), return the message."""
-    with pytest.raises(NonholoError) as info:
-        func(*args, **kwargs)
-    assert type(info.value) is exc_type, f"{type(info.value).__name__}: {info.value}"
-    msg = str(info.value)
-    assert "\n" not in msg, "the CLI prints the message as one line"
-    return msg
 
 
 @pytest.fixture(scope="module")
@@ -346,18 +336,20 @@ def test_no_plan_when_the_sign_condition_never_holds(arm) -> None:
     # Moving joint1 back by 0.01 rad and joint2 on by 0.01 rad (link 2 keeps its orientation):
     # on the grid of ±π at π/180 no intermediate posture meets the sign condition.
     msg = refused(NoPlanError, nonholo.plan, arm, [0.0, 0.0], [-0.01, 0.01],
-                  integrator=RK4(steps=64), verify=False, refine=False)
+                  integrator=RK4(steps=64), verify=False,
+                  search_options=nonholo.SearchOptions(mode="grid"))
     assert "sign condition" in msg and "360" in msg
 
 
 def test_plan_failing_its_own_check_is_refused(arm) -> None:
     """A plan whose independent simulation misses the goal (here: RK4 at 8 steps, far too
     coarse) is refused with NoPlanError naming the fix, never returned."""
-    p = nonholo.plan(arm, [0.0, 0.0], [0.524, 1.571], integrator=RK4(steps=8), search_steps=8,
-                     verify=False)
-    assert p.verify().final_error > 1e-4  # the check this refusal rests on
+    coarse = nonholo.SearchOptions(ranking_steps=8)
+    p = nonholo.plan(arm, [0.0, 0.0], [0.524, 1.571], integrator=RK4(steps=8),
+                     search_options=coarse, verify=False)
+    assert nonholo.verify(p).final_error > 1e-4  # the check this refusal rests on
     msg = refused(NoPlanError, nonholo.plan, arm, [0.0, 0.0], [0.524, 1.571],
-                  integrator=RK4(steps=8), search_steps=8)
+                  integrator=RK4(steps=8), search_options=coarse)
     assert "fails its own check" in msg and "--steps" in msg
 
 

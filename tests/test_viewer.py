@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 import nonholo
-from nonholo.cli import PAPER_GOAL, main
+from nonholo.cli import main
+from nonholo.constants import PAPER_GOAL
 from nonholo.viewer import keyframe_times, show, visual_geometry
 
 CHROMIUM = next((shutil.which(n) for n in ("chromium", "chromium-browser", "google-chrome")

@@ -1,0 +1,267 @@
+"""The result types of planning and simulation: :class:`Plan`, :class:`Durations`,
+:class:`Samples`, :class:`Check` and the motion's :class:`Phase`.
+
+A :class:`Plan` is frozen: the self-check (:mod:`nonholo.check`) returns a new plan with its
+:class:`Check` attached. Angles in rad, times in s, rates in rad/s, torques in N m.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from dataclasses import dataclass
+from enum import IntEnum
+from typing import Any
+
+import numpy as np
+from scipy.interpolate import PPoly
+
+from .connection import Connection
+from .constants import TWO_PI
+from .constraints import ConstraintSet
+from .errors import NoPlanError
+from .integrate import Integrator, PassivePath
+from .model import UnderactuatedRobot
+from .problem import Problem
+from .profiles import Profile
+from .search import SearchReport
+from .swing import Swing
+
+#: The most samples a plan's check takes along the plan (residual; simulation output).
+MAX_CHECK_SAMPLES = 200_000
+
+
+class Phase(IntEnum):
+    """The phase of a positioning (Sec. 3.2), as stored in a ``phase`` array of samples."""
+
+    SWING_A = 0
+    FREE = 1
+    SWING_B = 2
+    REST = 3
+
+    @property
+    def label(self) -> str:
+        """A name for plots and viewers."""
+        return ("Swing A", "free rotation", "Swing B", "at rest")[int(self)]
+
+
+@dataclass(frozen=True)
+class Durations:
+    """Durations of the positioning, s."""
+
+    swing_a: float
+    free: float
+    swing_b: float
+
+    @property
+    def total(self) -> float:
+        return self.swing_a + self.free + self.swing_b
+
+
+@dataclass(frozen=True)
+class Samples:
+    """A plan (or a simulation) sampled at times ``t``: angles, rates, accelerations, torques.
+
+    Arrays are (m, n) in the model's joint order (rad, rad/s, rad/s², N m); ``phase`` holds
+    :class:`Phase` values (0 Swing A, 1 free rotation, 2 Swing B, 3 at rest after the goal).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray
+    tau: np.ndarray
+    phase: np.ndarray
+
+
+@dataclass(frozen=True)
+class Check:
+    """A plan's self-check: physics against physics.
+
+    Attributes:
+        residual_max: max |τ_p| along a dense sampling of the plan (N m): the passive joint's
+            torque from Pinocchio's RNEA on the planned θ, θ̇, θ̈; zero up to integrator error.
+        final_error: max over joints of |θ_sim(T) − θ_goal| (rad), where θ_sim comes from an
+            independent forward simulation (Pinocchio ABA, τ_p = 0, the plan's τ_a, DOP853).
+        final_rate: max over joints of |θ̇_sim(T)| (rad/s).
+    """
+
+    residual_max: float
+    final_error: float
+    final_rate: float
+
+    def summary(self) -> dict[str, float]:
+        return {"residual_max": self.residual_max, "final_error": self.final_error,
+                "final_rate": self.final_rate}
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """A positioning plan (Sec. 3.2). Angles in rad, times in s, rates in rad/s.
+
+    The passive angle is continuous (unwrapped): it ends at ``goal_unwrapped`` =
+    goal + 2π·``turns``, the same configuration as the goal for a limitless revolute joint.
+    ``wraps``: the passive joint may turn through 2π (it has no position limits).
+    """
+
+    robot: UnderactuatedRobot
+    start: np.ndarray
+    goal: np.ndarray
+    intermediate: np.ndarray  # θ_am, (n-1,)
+    kappa_a: float
+    kappa_b: float
+    durations: Durations
+    passive_rate: float  # ω during the free rotation
+    turns: int
+    swing_a: Swing
+    swing_b: Swing
+    path_a: PassivePath  # s-table of Swing A (κ = 1)
+    path_b: PassivePath  # s-table of Swing B (κ = 1), not shifted by 2π·turns
+    constraints: ConstraintSet
+    integrator: Integrator
+    search: SearchReport
+    wraps: bool = True
+    check: Check | None = None
+
+    @functools.cached_property
+    def _splines(self) -> tuple[PPoly, PPoly]:
+        return (self.path_a.spline(), self.path_b.spline())
+
+    def with_check(self, check: Check) -> Plan:
+        """The same plan with its self-check attached."""
+        return dataclasses.replace(self, check=check)
+
+    def breaks(self) -> list[float]:
+        """Times (s) where the plan's torques may jump: the phases' ends and the kinks of the
+        swings' profiles (each at s/κ into its swing), ascending, from 0 to the total."""
+        d = self.durations
+        t2 = d.swing_a + d.free
+        pts = [0.0, d.swing_a, t2, d.total]
+        pts += [s / self.kappa_a for s in self.swing_a.profile.kinks]
+        pts += [t2 + s / self.kappa_b for s in self.swing_b.profile.kinks]
+        return sorted(pts)
+
+    @property
+    def goal_unwrapped(self) -> np.ndarray:
+        """The goal with the passive angle shifted by 2π·turns: where the samples end."""
+        g = self.goal.copy()
+        g[self.robot.p] += TWO_PI * self.turns
+        return g
+
+    @property
+    def theta_pA(self) -> float:
+        """Passive angle at the end of Swing A (Eq. 9)."""
+        return float(self.path_a.theta[0, -1])
+
+    @property
+    def theta_pB(self) -> float:
+        """Passive angle at the start of Swing B (Eq. 10)."""
+        return float(self.path_b.theta[0, 0])
+
+    def sample(self, t: np.ndarray | float) -> Samples:
+        """θ, θ̇, θ̈ and the active torques (RNEA, with the model's gravity) at times ``t`` (s).
+
+        Before 0 the arm rests at the start; after the total time, at the goal.
+        """
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        r = self.robot
+        d = self.durations
+        t1, t2, t3 = d.swing_a, d.swing_a + d.free, d.total
+        phase = np.select([t < t1, t < t2, t < t3],
+                          [Phase.SWING_A, Phase.FREE, Phase.SWING_B], Phase.REST)
+        m = t.size
+        na = r.a.size
+        th_a, dth_a, ddth_a = np.empty((m, na)), np.zeros((m, na)), np.zeros((m, na))
+        th_p, dth_p, ddth_p = np.empty(m), np.zeros(m), np.zeros(m)
+        shift = TWO_PI * self.turns
+        for ph, swing, kappa, t0, spl, off in (
+            (Phase.SWING_A, self.swing_a, self.kappa_a, 0.0, self._splines[0], 0.0),
+            (Phase.SWING_B, self.swing_b, self.kappa_b, t2, self._splines[1], shift),
+        ):
+            sel = phase == ph
+            if ph == Phase.SWING_A:
+                sel |= t < 0
+            s = np.clip(kappa * (t[sel] - t0), 0.0, 1.0)
+            moving = (t[sel] >= t0)
+            dd = swing.delta
+            th_a[sel] = swing.start + np.outer(swing.profile.f(s), dd)
+            dth_a[sel] = kappa * np.outer(swing.profile.df(s) * moving, dd)
+            ddth_a[sel] = kappa**2 * np.outer(swing.profile.ddf(s) * moving, dd)
+            th_p[sel] = spl(s) + off
+            dth_p[sel] = kappa * spl(s, 1) * moving
+            ddth_p[sel] = kappa**2 * spl(s, 2) * moving
+        free = phase == Phase.FREE
+        th_a[free] = self.intermediate
+        th_p[free] = self.theta_pA + self.passive_rate * (t[free] - t1)
+        dth_p[free] = self.passive_rate
+        rest = phase == Phase.REST
+        th_a[rest] = self.goal[r.a]
+        th_p[rest] = self.goal_unwrapped[r.p]
+        q, dq, ddq = r.join(th_a, th_p), r.join(dth_a, dth_p), r.join(ddth_a, ddth_p)
+        tau = r.rnea(q, dq, ddq)
+        tau[:, r.p] = 0.0  # the passive joint has no actuator; its residual is checked apart
+        return Samples(t=t, q=q, dq=dq, ddq=ddq, tau=tau, phase=phase.astype(int))
+
+    def sample_rate(self, rate: float = 1000.0) -> Samples:
+        """Samples at ``rate`` Hz from 0 to the total time inclusive."""
+        T = self.durations.total
+        m = int(np.floor(T * rate + 1e-9)) + 1
+        t = np.arange(m) / rate
+        if t[-1] < T:
+            t = np.append(t, T)
+        return self.sample(t)
+
+    def passive_residual(self, points_per_second: float = 2000.0) -> float:
+        """max |τ_p| (N m) by RNEA on the planned θ, θ̇, θ̈ along a dense sampling (at most
+        :data:`MAX_CHECK_SAMPLES` points: a motion of hours is checked as densely in s)."""
+        T = self.durations.total
+        smp = self.sample_rate(min(points_per_second, MAX_CHECK_SAMPLES / max(T, 1e-12)))
+        tau = self.robot.rnea(smp.q, smp.dq, smp.ddq)
+        return float(np.abs(tau[:, self.robot.p]).max())
+
+    def summary(self) -> dict[str, Any]:
+        """The plan as plain data (the CLI's ``--json``)."""
+        d = self.durations
+        out: dict[str, Any] = {
+            "robot": self.robot.name,
+            "joints": self.robot.joint_names,
+            "passive": self.robot.passive_name,
+            "start": self.start.tolist(),
+            "goal": self.goal.tolist(),
+            "intermediate": self.intermediate.tolist(),
+            "durations": {"swing_a": d.swing_a, "free": d.free, "swing_b": d.swing_b,
+                          "total": d.total},
+            "kappa": {"a": self.kappa_a, "b": self.kappa_b},
+            "passive_rate": self.passive_rate,
+            "turns": self.turns,
+            "profiles": {k: {"name": sw.profile.name, **sw.profile.params}
+                         for k, sw in (("a", self.swing_a), ("b", self.swing_b))},
+            "search": {"method": self.search.method, "candidates": self.search.candidates,
+                       "feasible": self.search.feasible,
+                       "best_grid_total": self.search.best_grid_total,
+                       "evaluations": self.search.evaluations},
+        }
+        if self.check is not None:
+            out["check"] = self.check.summary()
+        return out
+
+
+def build_plan(problem: Problem, mid: np.ndarray, conn: Connection, path_a: PassivePath,
+               path_b: PassivePath, report: SearchReport,
+               profiles: tuple[Profile, Profile] | None = None) -> Plan:
+    """The plan of posture ``mid`` (n-1,) with its connection (a batch of one) and s-tables."""
+    if not bool(conn.ok[0]):  # pragma: no cover - the search only returns feasible ones
+        raise NoPlanError("the intermediate posture found does not meet the sign condition")
+    pa, pb = profiles or problem.profiles
+    sw_a, sw_b = problem.swings(mid[None], pa, pb)
+    return Plan(
+        robot=problem.robot, start=problem.start, goal=problem.goal, intermediate=mid.copy(),
+        kappa_a=float(conn.kappa_a[0]), kappa_b=float(conn.kappa_b[0]),
+        durations=Durations(float(conn.swing_a[0]), float(conn.free[0]),
+                            float(conn.swing_b[0])),
+        passive_rate=float(conn.kappa_a[0] * conn.rate_pA[0]), turns=int(conn.turns[0]),
+        swing_a=Swing(sw_a.start[0], sw_a.end[0], pa),
+        swing_b=Swing(sw_b.start[0], sw_b.end[0], pb),
+        path_a=path_a, path_b=path_b, constraints=problem.constraints,
+        integrator=problem.integrator, search=report, wraps=problem.wrap,
+    )

@@ -1,0 +1,577 @@
+"""The search over the intermediate posture θ_am (Sec. 3.2) and the swings' profiles.
+
+One active joint: the paper's θ_a0 ± π at π/180 (``mode="grid"``, every candidate integrated in
+full), or the fast search (default), which integrates the swings at 5° nodes with a cheaper
+integrator, splines them onto a grid 16 times finer than the paper's and integrates only the
+best local minima in full. Several active joints: a scrambled Sobol set ranked with a cheap
+integrator, a batched multi-start pattern search, Nelder–Mead, and a finalist batch at full
+accuracy. Every candidate set is integrated in one batch (:class:`~nonholo.problem.Problem`).
+
+Each swing's profile parameters can be optimised with the posture (end of Sec. 3.2): Swing A
+and Swing B are separable, so every Swing A of a parameter grid is ranked against every Swing B.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+
+from .connection import Connection, connect, take
+from .constants import TWO_PI
+from .constraints import Resolution
+from .errors import InputError, NoPlanError
+from .integrate import RK4, PassivePath
+from .problem import COARSE_MARGIN, Ends, Problem
+from .profiles import CYCLOID, BangBang, Cycloid, Profile, Trapezoid, make_profile
+
+log = logging.getLogger(__name__)
+
+#: RK4 steps of the fast search's ranking, one active joint (splined) and several.
+RANKING_STEPS_1D = 32
+RANKING_STEPS_ND = 16
+#: The search modes.
+MODES = ("fast", "grid")
+
+
+def _positive_angle(name: str, value: object) -> float:
+    if not (isinstance(value, (int, float, np.floating)) and not isinstance(value, bool)
+            and np.isfinite(value) and value > 0):
+        raise InputError(f"the search {name} must be a positive angle in rad, got {value!r}")
+    return float(value)
+
+
+def _count(name: str, value: object) -> int:
+    if not (isinstance(value, (int, np.integer)) and not isinstance(value, bool) and value >= 1):
+        raise InputError(f"{name} must be a whole number of at least 1, got {value!r}")
+    return int(value)
+
+
+@dataclass(frozen=True)
+class SearchOptions:
+    """How the search over θ_am runs (validated on construction).
+
+    Attributes:
+        mode: ``"fast"`` (default; see the module) or ``"grid"``: the paper's exhaustive
+            search, every candidate integrated with the plan's integrator (the reference).
+        span, step: One active joint: θ_a0 ± span at ``step``, rad (the paper's π, π/180).
+        candidates: Size of the Sobol set for several active joints.
+        seed: Seed of the Sobol set and of the pattern search (deterministic per seed).
+        starts: Best Sobol candidates refined together (several joints, fast mode).
+        finalists: Sobol candidates integrated in full after the ranking (several joints).
+        ranking_steps: RK4 steps of the fast search's ranking (default: 32 for one active
+            joint, whose splines need the accuracy; 16 for several).
+        min_free: Shortest free rotation, s (default 0). The time-optimal plan often has
+            almost none, which a feedback controller under errors may miss; a margin such as
+            0.05 s costs little.
+    """
+
+    mode: str = "fast"
+    span: float = np.pi
+    step: float = np.pi / 180.0
+    candidates: int = 256
+    seed: int = 0
+    starts: int = 2
+    finalists: int = 8
+    ranking_steps: int | None = None
+    min_free: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise InputError(f"unknown search mode {self.mode!r}: use fast or grid")
+        _positive_angle("span", self.span)
+        _positive_angle("step", self.step)
+        for name in ("candidates", "starts", "finalists"):
+            _count(name, getattr(self, name))
+        if self.ranking_steps is not None:
+            _count("ranking_steps", self.ranking_steps)
+        if not (isinstance(self.seed, (int, np.integer)) and not isinstance(self.seed, bool)):
+            raise InputError(f"seed must be a whole number, got {self.seed!r}")
+        if not (isinstance(self.min_free, (int, float, np.floating))
+                and np.isfinite(self.min_free) and self.min_free >= 0):
+            raise InputError(f"min_free must be a non-negative time in s, got {self.min_free!r}")
+
+    def steps_for(self, active: int) -> int:
+        """The ranking's RK4 steps for ``active`` active joints."""
+        if self.ranking_steps is not None:
+            return int(self.ranking_steps)
+        return RANKING_STEPS_1D if active == 1 else RANKING_STEPS_ND
+
+
+@dataclass(frozen=True)
+class SearchReport:
+    """What the search over θ_am looked at."""
+
+    method: str
+    candidates: int
+    feasible: int  # candidates meeting the sign condition
+    best_grid_total: float  # s, best candidate before refinement (predicted, one joint)
+    refined_total: float  # s
+    evaluations: int  # Eq. 8 evaluations (items), search and refinement
+
+
+@dataclass(frozen=True)
+class Found:
+    """The search's answer: the posture, its connection (a batch of one), both swings'
+    s-tables and profiles, the report, and the candidate set (tried, best first, when the
+    plan fails its check)."""
+
+    mid: np.ndarray
+    conn: Connection
+    path_a: PassivePath
+    path_b: PassivePath
+    profiles: tuple[Profile, Profile]
+    report: SearchReport
+    candidates: np.ndarray
+
+
+def ranking_integrator(problem: Problem, options: SearchOptions) -> RK4 | None:
+    """The cheaper integrator of the fast search, or None where the plan's is as cheap."""
+    if options.mode != "fast":
+        return None
+    steps = options.steps_for(problem.robot.a.size)
+    base = problem.integrator
+    if isinstance(base, RK4):
+        return None if base.steps <= steps else base.with_steps(steps)
+    return RK4(steps)
+
+
+def profile_pair(profile: Profile | str | tuple[Profile | str, Profile | str]
+                 ) -> tuple[Profile, Profile]:
+    """The (Swing A, Swing B) profiles of a ``profile`` argument: one for both, or a pair."""
+    def one(p: Profile | str) -> Profile:
+        return make_profile(p) if isinstance(p, str) else p
+    if isinstance(profile, tuple):
+        if len(profile) != 2:
+            raise InputError(f"profile: give one profile or a pair (Swing A, Swing B), "
+                             f"got {len(profile)}")
+        return one(profile[0]), one(profile[1])
+    return one(profile), one(profile)
+
+
+def _grid_candidates(problem: Problem, span: float, step: float) -> np.ndarray:
+    k = np.arange(-int(round(span / step)), int(round(span / step)) + 1)
+    k = k[k != 0]
+    return problem.start_a[None, :] + (k * step)[:, None]
+
+
+def _sobol_candidates(problem: Problem, count: int, span: float, seed: int) -> np.ndarray:
+    na = problem.start_a.size
+    robot = problem.robot
+    lo = np.maximum(problem.start_a - span, robot.lower[robot.a])
+    hi = np.minimum(problem.start_a + span, robot.upper[robot.a])
+    from scipy.stats import qmc  # quasi-Monte-Carlo: imported only for an n-D search
+
+    m = int(np.ceil(np.log2(max(count, 2))))
+    pts = qmc.Sobol(d=na, scramble=True, seed=seed).random_base2(m)
+    return lo + pts * (hi - lo)
+
+
+
+#: The cheap one-joint search (:func:`_search_1d`): node spacing (rad) and grid density.
+_NODE_STEP = np.pi / 36.0
+_DENSITY = 16
+#: Distances (rad) short of a located edge at which :func:`_search_1d` takes finalists.
+_EDGE_BACKOFF = (3e-5, 1e-4, 3e-4, 1e-3)
+
+
+
+def _local_minima(total: np.ndarray) -> np.ndarray:
+    """Indices of the finite local minima of a 1-D array, best first."""
+    t = np.where(np.isfinite(total), total, np.inf)
+    left = np.concatenate([[np.inf], t[:-1]])
+    right = np.concatenate([t[1:], [np.inf]])
+    idx = np.flatnonzero(np.isfinite(t) & (t <= left) & (t <= right))
+    return idx[np.argsort(t[idx], kind="stable")]
+
+
+@dataclass(frozen=True)
+class _Search1D:
+    """What :func:`_search_1d` found: the accurate ends of its finalists, their connection,
+    the best one's index, and the size of the interpolated set."""
+
+    ends: Ends
+    conn: Connection
+    best: int
+    assessed: int
+    feasible: int
+    grid_total: float  # the best predicted total on the paper's grid (every ``density``-th)
+    profiles: tuple[Profile, Profile] = (CYCLOID, CYCLOID)  # the best one's
+
+
+def _search_1d(problem: Problem, span: float, step: float, node_step: float,
+               density: int, minima: int,
+               variants: list[tuple[Profile, Profile]] | None = None) -> _Search1D | None:
+    """One active joint: the search θ_a0 ± span at ``step`` (the paper's), made cheap.
+
+    θ_pA, dθ_pA/ds, θ_pB and dθ_pB/ds are smooth functions of the intermediate posture θ_am
+    (the solutions of Eq. 8 depend smoothly on the swing's end), so they are integrated with
+    the search integrator at nodes ``node_step`` apart only, and interpolated (cubic splines)
+    onto a grid ``density`` times finer than ``step``. The factors' limits other than the
+    closed-form ones (acceleration, velocity and jerk of the active joint, Sec. 5) are
+    interpolated as ratios to them. Eq. 9–11 on that grid ranks the postures. The ``minima``
+    best local minima, their neighbours and, next to an edge of the free rotation, points just
+    short of the edge are then integrated again with the plan's integrator, in one batch, and
+    the best of those is the answer. None if no finalist meets the sign condition.
+
+    ``variants`` (default: the problem's profiles) are (Swing A, Swing B) profile pairs: Swing
+    A of the i-th and Swing B of the j-th are independent, so every pairing (i, j) is ranked
+    from the swings of the variants alone (the profiles' joint optimisation).
+    """
+    from scipy.interpolate import CubicSpline
+
+    r = problem.robot
+    variants = variants or [problem.profiles]
+    G = len(variants)
+    x0 = float(problem.start_a[0])
+    lo, hi = r.lower[r.a][0], r.upper[r.a][0]
+    a, b = max(-span, lo - x0), min(span, hi - x0)
+    m = max(4, int(np.ceil((b - a) / node_step)))
+    nodes = np.linspace(a, b, m + 1)
+    ends = problem.ends_many([(x0 + nodes[:, None], pa, pb) for pa, pb in variants],
+                             coarse=True, cache=True)
+    xg = problem.goal_a[0] - x0
+    cons = problem.constraints
+    k = np.arange(np.ceil(a / step * density), np.floor(b / step * density) + 1)
+    k = k[k != 0]
+    fine = k * (step / density)
+    F = fine.size
+
+    def bound(prof: Profile, d: np.ndarray) -> np.ndarray:  # the closed-form κ bound
+        return cons.closed_kappa(d[:, None], prof)
+
+    def ratio(k_all: np.ndarray, k_closed: np.ndarray) -> np.ndarray:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            q = np.where(np.isfinite(k_closed) & (k_closed > 0), k_all / k_closed, 1.0)
+        return np.clip(np.nan_to_num(q, nan=1.0), 0.0, 1.0)
+
+    # Every variant's swings on the fine grid: Swing A from row i, Swing B from row j.
+    th_a, rate_a, k_a, in_a = (np.empty((G, F)) for _ in range(4))
+    th_b, rate_b, k_b, in_b = (np.empty((G, F)) for _ in range(4))
+    for g, ((pa, pb), e) in enumerate(zip(variants, ends)):
+        spl = CubicSpline(nodes, np.stack([e.theta_pA, e.rate_pA, e.theta_pB, e.rate_pB], 1))
+        th_a[g], rate_a[g], th_b[g], rate_b[g] = spl(fine).T
+        k_a[g] = bound(pa, fine) * np.interp(fine, nodes,
+                                             ratio(e.kappa_a_swing, bound(pa, nodes)))
+        k_b[g] = bound(pb, xg - fine) * np.interp(fine, nodes,
+                                                  ratio(e.kappa_b_max, bound(pb, xg - nodes)))
+        in_a[g] = np.interp(fine, nodes, e.inside_a.astype(float))
+        in_b[g] = np.interp(fine, nodes, e.inside_b.astype(float))
+    # The free rotation's bounds that depend on its passive rate alone (e.g. the passive
+    # velocity limit); the rest (its torques) are checked on the finalists.
+    k_a = np.minimum(k_a, cons.free_rate_kappa(rate_a.ravel()).reshape(rate_a.shape))
+    # All pairings at once: (G_A, G_B, F).
+    pred = connect(th_a[:, None], rate_a[:, None], th_b[None], rate_b[None], k_a[:, None],
+                   k_b[None], wrap=problem.wrap, min_free=problem.min_free)
+    inside = (in_a[:, None] > 1 - 1e-9) & (in_b[None] > 1 - 1e-9)
+    total = np.where(inside, pred.total, np.inf)
+    feasible = int(np.isfinite(total).sum())
+    if feasible == 0:
+        return None
+    # Finalists: each of the best local minima, its neighbours, and, where it lies next to
+    # an edge (the free rotation shrinking to min_free, beyond which it waits a turn more or
+    # is infeasible), points just short of the edge located on the splines: the optimum is
+    # often there.
+    omega = pred.kappa_a * np.broadcast_to(rate_a[:, None], total.shape)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ahead = np.sign(omega) * (th_b[None] - th_a[:, None])
+    minima_all = [(total[ga, gb, i], ga, gb, i) for ga in range(G) for gb in range(G)
+                  for i in _local_minima(total[ga, gb])[:minima]]
+    picks: dict[tuple[int, int], list[float]] = {}
+    for _, ga, gb, i in sorted(minima_all)[:minima]:
+        row_w, row_h = omega[ga, gb], ahead[ga, gb]
+        pick = picks.setdefault((ga, gb), [])
+        pick.append(fine[i])
+        at_edge = False
+        branch = np.floor(row_h[i] / TWO_PI + 1e-12) if problem.wrap else 0.0
+        for j in (i - 1, i + 1):
+            if not (0 <= j < F) or not np.isfinite(row_w[j]) or row_w[j] == 0:
+                continue
+            e_i = (row_h[i] - TWO_PI * branch) / abs(row_w[i]) - problem.min_free
+            e_j = (row_h[j] - TWO_PI * branch) / abs(row_w[j]) - problem.min_free
+            if e_i >= 0 > e_j:
+                edge = fine[i] + e_i / (e_i - e_j) * (fine[j] - fine[i])
+                towards = np.sign(fine[i] - fine[j])
+                pick += [edge + towards * d for d in _EDGE_BACKOFF]
+                at_edge = True
+        if not at_edge:  # a smooth minimum: its neighbours bracket it
+            pick += [fine[j] for j in (i - 1, i + 1) if 0 <= j < F]
+    keys = list(picks)
+    fins = problem.ends_many([(x0 + np.unique(picks[key])[:, None], variants[key[0]][0],
+                               variants[key[1]][1]) for key in keys], table=True)
+    best: tuple[float, int, int] = (np.inf, -1, -1)
+    conns = [problem.connect(f) for f in fins]
+    for gi, c in enumerate(conns):
+        i = int(np.argmin(c.total))
+        if c.total[i] < best[0]:
+            best = (float(c.total[i]), gi, i)
+    if not np.isfinite(best[0]):
+        return None
+    _, gi, i = best
+    on_grid = np.mod(k, density) == 0
+    return _Search1D(ends=fins[gi], conn=conns[gi], best=i, assessed=F * G * G,
+                     feasible=feasible,
+                     grid_total=float(np.min(total[..., on_grid], initial=np.inf)),
+                     profiles=(variants[keys[gi][0]][0], variants[keys[gi][1]][1]))
+
+
+def _refine_nd(problem: Problem, starts: np.ndarray, start_totals: np.ndarray, step: float,
+               iterations: int = 30, min_step: float = 1e-3, seed: int = 0,
+               scales: tuple[float, ...] = (1.0, 0.25),
+               random_dirs: int | None = None) -> tuple[np.ndarray, float]:
+    """Batched multi-start, multi-scale pattern search for several active joints.
+
+    Every start keeps a step h. Each iteration evaluates, for every start still running and
+    all in one batch, ±h along each joint and ``random_dirs`` (default 2(n-1)) fresh random
+    unit directions, each at the lengths h·``scales``. A start moves to its best improvement
+    and sets h to twice the length that found it (at most ``step``); when nothing improves, h
+    shrinks by 3/min(scales). A start stops when h < ``min_step`` (rad). Returns the best
+    posture found: never worse than the best start.
+    """
+    k, na = starts.shape
+    rng = np.random.default_rng(seed)
+    robot = problem.robot
+    lo, hi = robot.lower[robot.a], robot.upper[robot.a]
+    sc = np.asarray(scales, dtype=float)
+    n_rand = 2 * na if random_dirs is None else int(random_dirs)
+    centres, totals = starts.copy(), start_totals.astype(float).copy()
+    h = np.full(k, step)
+    for _ in range(iterations):
+        running = np.flatnonzero(h >= min_step)
+        if running.size == 0:
+            break
+        extra = rng.normal(size=(n_rand, na))
+        dirs = np.concatenate([np.eye(na), -np.eye(na),
+                               extra / np.linalg.norm(extra, axis=1, keepdims=True)])
+        m = sc.size * len(dirs)
+        unit = np.tile(dirs, (sc.size, 1))
+        lengths = h[running][:, None] * np.repeat(sc, len(dirs))[None, :]  # (r, m)
+        cands = np.clip(centres[running][:, None, :] + lengths[..., None] * unit[None], lo, hi)
+        got = problem.total(cands.reshape(-1, na), coarse=True).reshape(running.size, m)
+        best = np.argmin(got, axis=1)
+        for j, i in enumerate(running):
+            if got[j, best[j]] < totals[i]:
+                centres[i], totals[i] = cands[j, best[j]], got[j, best[j]]
+                h[i] = min(step, 2.0 * lengths[j, best[j]])
+            else:
+                h[i] *= sc.min() / 3.0
+    i = int(np.argmin(totals))
+    return centres[i], float(totals[i])
+
+
+def _polish_scipy(problem: Problem, best: np.ndarray, total: float, step: float,
+                  max_evaluations: int = 24) -> tuple[np.ndarray, float]:
+    """Local refinement of the total time with ``scipy.optimize.minimize`` (Nelder–Mead, a
+    simplex of size ``step`` around ``best``), after the batched pattern search. Candidates
+    failing the sign condition or the limits count as +inf; never returns a worse posture."""
+    from scipy.optimize import minimize
+
+    na = best.size
+    simplex = np.vstack([best, best + step * np.eye(na)])
+
+    def fun(x: np.ndarray) -> float:
+        return float(problem.total(x[None], coarse=True)[0])
+
+    res = minimize(fun, best, method="Nelder-Mead",
+                   options={"initial_simplex": simplex, "maxfev": max_evaluations,
+                            "xatol": 1e-5, "fatol": 1e-7})
+    if np.isfinite(res.fun) and res.fun < total:
+        return np.asarray(res.x, dtype=float), float(res.fun)
+    return best, total
+
+
+def _family_grid(family: type, centre: Profile | None = None, level: int = 0) -> list[Profile]:
+    """Profiles of a family to rank: a coarse grid of its parameters with the cycloid
+    (level 0), or a finer grid around ``centre`` (level 1)."""
+    if family is Cycloid or isinstance(centre, Cycloid) and level == 1:
+        return [CYCLOID]
+    if level == 0:  # the paper's cycloid competes too
+        return [CYCLOID, *_family_grid(family, None, -1)]
+    sig = (np.linspace(0.3, 0.7, 5) if level < 0
+           else np.clip(centre.sigma + np.linspace(-0.05, 0.05, 5 if family is BangBang else 3),
+                        0.05, 0.95))
+    if family is BangBang:
+        return [BangBang(float(s)) for s in np.unique(sig)]
+    rho = (np.array([0.3, 0.6, 1.0]) if level < 0
+           else np.clip(centre.rho + np.linspace(-0.125, 0.125, 3), 0.05, 1.0))
+    return [Trapezoid(float(s), float(q)) for s in np.unique(sig) for q in np.unique(rho)]
+
+
+def _optimise_profiles_at(problem: Problem, mid: np.ndarray, family: type,
+                          profiles: tuple[Profile, Profile]) -> tuple[Profile, Profile]:
+    """At a fixed intermediate posture, the family's profile pair of least total time: every
+    Swing A of a grid against every Swing B (integrated once each, in one batch), twice (a
+    coarse grid, then a finer one around the best); never worse than ``profiles``."""
+    best = profiles
+    for level in (0, 1):
+        grid_a = _family_grid(family, best[0], level) + [best[0]]
+        grid_b = _family_grid(family, best[1], level) + [best[1]]
+        G = max(len(grid_a), len(grid_b))
+        grid_a += [grid_a[-1]] * (G - len(grid_a))
+        grid_b += [grid_b[-1]] * (G - len(grid_b))
+        ends = problem.ends_many([(mid[None], pa, pb) for pa, pb in zip(grid_a, grid_b)],
+                                 coarse=True)
+        col = lambda name: np.array([getattr(e, name)[0] for e in ends])  # noqa: E731
+        conn = connect(col("theta_pA")[:, None], col("rate_pA")[:, None],
+                       col("theta_pB")[None], col("rate_pB")[None],
+                       col("kappa_a_swing")[:, None], col("kappa_b_max")[None],
+                       wrap=problem.wrap, min_free=problem.min_free + COARSE_MARGIN)
+        ok = col("inside_a")[:, None] & col("inside_b")[None]
+        total = np.where(ok, conn.total, np.inf)
+        i, j = np.unravel_index(int(np.argmin(total)), total.shape)
+        if np.isfinite(total[i, j]):
+            best = (grid_a[i], grid_b[j])
+    return best
+
+
+
+
+def _no_feasible(cands: np.ndarray, method: str) -> NoPlanError:
+    return NoPlanError(
+        f"no intermediate posture among {len(cands)} ({method}) gives passive rates of the "
+        "same sign after Swing A and before Swing B (the sign condition of Sec. 3.2): "
+        "this goal cannot be reached with two swings from this start within the limits; "
+        "try another start or goal, wider limits, or a wider search"
+    )
+
+
+def _search_one_joint(problem: Problem, options: SearchOptions, family: type | None
+                      ) -> Found | None:
+    """The fast one-joint search (with the profiles' optimisation when ``family``); None
+    when it finds nothing (the exhaustive search then decides)."""
+    span, step = options.span, options.step
+    if family is not None:
+        # The cycloid's own search, then every pairing of a parameter grid (the cycloid
+        # among them), then a finer grid around the best: the best of the three, so never
+        # worse than the paper's profile.
+        tries = [_search_1d(problem, span, step, _NODE_STEP, _DENSITY, minima=2,
+                            variants=[(CYCLOID, CYCLOID)])]
+        grid = _family_grid(family)
+        tries.append(_search_1d(problem, span, step, _NODE_STEP, _DENSITY // 4, minima=4,
+                                variants=list(zip(grid, grid))))
+        if tries[-1] is not None:
+            ga, gb = (_family_grid(family, c, 1) for c in tries[-1].profiles)
+            G = max(len(ga), len(gb))
+            ga, gb = ga + [ga[-1]] * (G - len(ga)), gb + [gb[-1]] * (G - len(gb))
+            tries.append(_search_1d(problem, span, step, _NODE_STEP, _DENSITY, minima=4,
+                                    variants=list(zip(ga, gb))))
+        tries = [t for t in tries if t is not None]
+        found = min(tries, key=lambda t: t.conn.total[t.best]) if tries else None
+    else:
+        found = _search_1d(problem, span, step, _NODE_STEP, _DENSITY, minima=2)
+    if found is None:
+        return None
+    i = found.best
+    conn = take(found.conn, i)
+    method = (f"grid ±{span:.4g} rad at {step:.4g} rad: RK4 "
+              f"{options.steps_for(1)} at {_NODE_STEP:.4g} rad, splined to "
+              f"{found.assessed} postures, {found.conn.total.size} finalists integrated in full")
+    report = SearchReport(method=method, candidates=found.assessed, feasible=found.feasible,
+                          best_grid_total=found.grid_total, refined_total=float(conn.total[0]),
+                          evaluations=problem.evaluations)
+    return Found(found.ends.mid[i], conn, found.ends.path_a.rows(slice(i, i + 1)),
+                 found.ends.path_b.rows(slice(i, i + 1)), found.profiles, report,
+                 _grid_candidates(problem, span, step))
+
+
+def _search_exhaustive(problem: Problem, options: SearchOptions) -> Found:
+    """The paper's search (one joint: the grid; several: the Sobol set), every candidate
+    integrated with the plan's integrator; the best is the plan."""
+    if problem.robot.a.size == 1:
+        method = f"grid ±{options.span:.4g} rad at {options.step:.4g} rad"
+        cands = _grid_candidates(problem, options.span, options.step)
+    else:
+        method = f"sobol {options.candidates} in ±{options.span:.4g} rad (seed {options.seed})"
+        cands = _sobol_candidates(problem, options.candidates, options.span, options.seed)
+    totals = problem.total(cands, resolution=Resolution.COARSE, cache=True)
+    feasible = int(np.isfinite(totals).sum())
+    if feasible == 0:
+        raise _no_feasible(cands, method)
+    i = int(np.argmin(totals))
+    best = cands[i]
+    conn, path_a, path_b = problem.evaluate(best[None], table=True)
+    report = SearchReport(method=method, candidates=len(cands), feasible=feasible,
+                          best_grid_total=float(totals[i]), refined_total=float(conn.total[0]),
+                          evaluations=problem.evaluations)
+    return Found(best, conn, path_a, path_b, problem.profiles, report, cands)
+
+
+def _search_several(problem: Problem, options: SearchOptions, family: type | None,
+                    cycloid: Found | None) -> Found:
+    """The fast search for several active joints: the Sobol set ranked with the ranking
+    integrator, the best ``starts`` refined (pattern search, Nelder–Mead), the refined posture
+    and the ``finalists`` best candidates integrated in full; with ``family``, the profiles'
+    parameters ranked at the best posture and at the cycloid's own optimum ``cycloid``."""
+    span, seed = options.span, options.seed
+    steps = options.steps_for(problem.robot.a.size)
+    method = f"sobol {options.candidates} in ±{span:.4g} rad (seed {seed})"
+    cands = _sobol_candidates(problem, options.candidates, span, seed)
+    coarse = problem.ranking is not None
+    if coarse:
+        method += f", ranked with RK4 {steps}"
+    totals = problem.total(cands, coarse=True, cache=True)
+    feasible = int(np.isfinite(totals).sum())
+    if feasible == 0:
+        raise _no_feasible(cands, method)
+    order = np.argsort(totals)
+    k = order[: min(options.starts, feasible)]
+    best, t_nd = _refine_nd(problem, cands[k], totals[k], 0.125 * span, seed=seed)
+    best, _ = _polish_scipy(problem, best, t_nd, 1e-2)
+    # Re-rank at full accuracy, in one batch: the refined posture and the best
+    # candidates; the plan is built from the best of them.
+    fin = np.concatenate([best[None], cands[order[: min(options.finalists, feasible)]]])
+    e = problem.ends(fin, table=True)
+    fin_conn = problem.connect(e)
+    j = int(np.argmin(fin_conn.total))
+    if not np.isfinite(fin_conn.total[j]):
+        raise NoPlanError(
+            f"the candidates of the search ({method}) fail the sign condition when "
+            "integrated accurately; try a finer --steps or another goal"
+        )
+    mid, conn = fin[j], take(fin_conn, j)
+    path_a, path_b = e.path_a.rows(slice(j, j + 1)), e.path_b.rows(slice(j, j + 1))
+    chosen = problem.profiles
+    if family is not None and cycloid is not None:
+        # The profiles' parameters (and the cycloid) ranked at the posture found and at the
+        # cycloid's own optimum, which may lie elsewhere.
+        for at in (mid, cycloid.mid):
+            pa, pb = _optimise_profiles_at(problem, at, family, problem.profiles)
+            (e2,) = problem.ends_many([(at[None], pa, pb)], table=True)
+            c2 = problem.connect(e2)
+            if c2.total[0] < conn.total[0]:
+                mid, conn, path_a, path_b, chosen = at, c2, e2.path_a, e2.path_b, (pa, pb)
+        method += f", then {family.__name__} profiles ranked at the best postures"
+    report = SearchReport(method=method, candidates=len(cands), feasible=feasible,
+                          best_grid_total=float(np.min(fin_conn.total[1:])),
+                          refined_total=float(conn.total[0]), evaluations=problem.evaluations)
+    return Found(mid, conn, path_a, path_b, chosen, report, cands)
+
+
+def search(problem: Problem, options: SearchOptions, family: type | None = None,
+           cycloid: Problem | None = None) -> Found:
+    """Search θ_am (and, with ``family``, each swing's profile parameters) for the least total
+    time. ``problem.ranking`` is the fast search's integrator (see :func:`ranking_integrator`).
+
+    Several active joints with ``family``: ``cycloid`` is the same problem with the paper's
+    profiles, whose own optimum is ranked too.
+
+    Raises:
+        NoPlanError: no candidate meets the sign condition within the constraints.
+    """
+    if options.mode == "grid":
+        return _search_exhaustive(problem, options)
+    if problem.robot.a.size == 1:
+        found = _search_one_joint(problem, options, family)
+        if found is not None:
+            return found
+        log.info("the fast search found no posture; falling back to the exhaustive search "
+                 "(every candidate integrated with the plan's integrator)")
+        fallback = Problem(problem.robot, problem.start, problem.goal, problem.constraints,
+                           problem.integrator, problem.profiles, None, problem.min_free,
+                           problem.cache, problem.evaluations)
+        return _search_exhaustive(fallback, options)
+    base = None
+    if family is not None and cycloid is not None:
+        base = _search_several(cycloid, options, None, None)
+    return _search_several(problem, options, family, base)

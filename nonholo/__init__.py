@@ -18,55 +18,80 @@ planfile, maps, plots, viewer → cli.
 """
 
 import logging
+from importlib import import_module
+from typing import TYPE_CHECKING, Any
 
-from .check import verify
-from .constants import PAPER_FIG5, PAPER_GOAL, PAPER_MAX_ACC, PAPER_START
-from .constraints import (
-    AccelerationLimit,
-    Constraint,
-    ConstraintSet,
-    FreeRotation,
-    JerkLimit,
-    PositionLimit,
-    Resolution,
-    TorqueLimit,
-    VelocityLimit,
-)
-from .errors import (
-    GravityOnPassiveError,
-    InputError,
-    IntegrableConstraintError,
-    NonholoError,
-    NoPlanError,
-    NotRevoluteError,
-    PassiveJointError,
-    RobotLoadError,
-    UnsupportedRobotError,
-)
-from .feedback import Gains
-from .integrate import RK4, Adaptive
-from .maps import RobotSpec, feasibility_map
-from .model import UnderactuatedRobot
-from .planner import plan
-from .problem import SwingACache
-from .profiles import CYCLOID, BangBang, Cycloid, Profile, Trapezoid, make_profile
-from .results import Check, Durations, Phase, Plan, Samples
-from .robots import bundled_robots, load, load_urdf
-from .search import SearchOptions
-from .simulate import Simulation, simulate, simulate_open_loop
+#: Public name -> the module that defines it. Modules are imported on first use, so that
+#: ``import nonholo`` and the CLI pay only for what they touch (scipy, meshcat, matplotlib,
+#: yourdfpy and example-robot-data are imported where they are used).
+_EXPORTS = {
+    "verify": "check",
+    "PAPER_FIG5": "constants", "PAPER_GOAL": "constants", "PAPER_MAX_ACC": "constants",
+    "PAPER_START": "constants",
+    **{name: "constraints" for name in (
+        "AccelerationLimit", "Constraint", "ConstraintSet", "FreeRotation", "JerkLimit",
+        "PositionLimit", "Resolution", "TorqueLimit", "VelocityLimit")},
+    **{name: "errors" for name in (
+        "GravityOnPassiveError", "InputError", "IntegrableConstraintError", "NonholoError",
+        "NoPlanError", "NotRevoluteError", "PassiveJointError", "RobotLoadError",
+        "UnsupportedRobotError")},
+    "Gains": "feedback",
+    "RK4": "integrate", "Adaptive": "integrate",
+    "RobotSpec": "maps", "feasibility_map": "maps",
+    "UnderactuatedRobot": "model",
+    "plan": "planner",
+    "SwingACache": "problem",
+    **{name: "profiles" for name in (
+        "CYCLOID", "BangBang", "Cycloid", "Profile", "Trapezoid", "make_profile")},
+    **{name: "results" for name in ("Check", "Durations", "Phase", "Plan", "Samples")},
+    "bundled_robots": "robots", "load": "robots", "load_urdf": "robots",
+    "SearchOptions": "search",
+    "Simulation": "simulate", "simulate": "simulate", "simulate_open_loop": "simulate",
+}
+
+#: The package's modules (``nonholo.check`` and the like work without importing them first).
+_MODULES = frozenset({
+    "check", "cli", "connection", "constants", "constraints", "errors", "feedback", "integrate",
+    "maps", "model", "output", "planfile", "planner", "plots", "problem", "profiles",
+    "replay", "results", "robots", "search", "simulate", "swing", "viewer"})
+
+if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerly
+    from .check import verify
+    from .constants import PAPER_FIG5, PAPER_GOAL, PAPER_MAX_ACC, PAPER_START
+    from .constraints import (AccelerationLimit, Constraint, ConstraintSet, FreeRotation,
+                              JerkLimit, PositionLimit, Resolution, TorqueLimit, VelocityLimit)
+    from .errors import (GravityOnPassiveError, InputError, IntegrableConstraintError,
+                         NonholoError, NoPlanError, NotRevoluteError, PassiveJointError,
+                         RobotLoadError, UnsupportedRobotError)
+    from .feedback import Gains
+    from .integrate import RK4, Adaptive
+    from .maps import RobotSpec, feasibility_map
+    from .model import UnderactuatedRobot
+    from .planner import plan
+    from .problem import SwingACache
+    from .profiles import CYCLOID, BangBang, Cycloid, Profile, Trapezoid, make_profile
+    from .results import Check, Durations, Phase, Plan, Samples
+    from .robots import bundled_robots, load, load_urdf
+    from .search import SearchOptions
+    from .simulate import Simulation, simulate, simulate_open_loop
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())
 
 __version__ = "0.1.0"
 
-__all__ = [
-    "AccelerationLimit", "Adaptive", "BangBang", "CYCLOID", "Check", "Constraint",
-    "ConstraintSet", "Cycloid", "Durations", "FreeRotation", "Gains", "GravityOnPassiveError",
-    "InputError", "IntegrableConstraintError", "JerkLimit", "NoPlanError", "NonholoError",
-    "NotRevoluteError", "PAPER_FIG5", "PAPER_GOAL", "PAPER_MAX_ACC", "PAPER_START",
-    "PassiveJointError", "Phase", "Plan", "PositionLimit", "Profile", "RK4", "Resolution",
-    "RobotLoadError", "RobotSpec", "Samples", "SearchOptions", "Simulation", "SwingACache",
-    "TorqueLimit", "Trapezoid", "UnderactuatedRobot", "UnsupportedRobotError", "VelocityLimit",
-    "bundled_robots", "feasibility_map", "load", "load_urdf", "make_profile", "plan",
-    "simulate", "simulate_open_loop", "verify", "__version__",
-]
+__all__ = sorted(_EXPORTS) + ["__version__"]
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        if name in _MODULES:  # nonholo.maps, nonholo.check, ...: the submodule itself
+            return import_module(f".{name}", __name__)
+        raise AttributeError(f"module 'nonholo' has no attribute {name!r}")
+    value = getattr(import_module(f".{module}", __name__), name)
+    globals()[name] = value  # the next access is a plain lookup
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_EXPORTS))

@@ -1,13 +1,26 @@
-"""Every plan checks itself: physics against physics.
+"""Every plan checks itself: physics against physics, independently of Eq. 8.
 
-- The passive torque residual: max |τ_p| by Pinocchio's RNEA on the planned θ, θ̇, θ̈ along a
-  dense sampling (zero up to the integrator's error, since τ_p = 0 is what Eq. 8 enforces).
-- An independent forward simulation (:func:`~nonholo.replay.simulate_open_loop`: ABA, τ_p = 0,
-  the plan's τ_a, DOP853): where it ends against the goal, and how fast it still turns.
+The check (:func:`verify`) re-simulates the plan by forward dynamics (Pinocchio's ABA with
+τ_p = 0 and the plan's active torques τ_a, from RNEA on the planned motion) and reports two
+things apart:
 
-A plan whose simulation misses the goal (an open-loop unstable or sensitive motion, or too
-coarse an integrator) is not returned: the search's other postures are tried, best first, and
-if none passes the plan is refused (:class:`~nonholo.errors.NoPlanError`).
+- **exactness**, by multiple shooting: the plan is cut into short segments (at its phases and
+  kinks, and at most :data:`SEGMENT` s long); each segment is re-simulated from the plan's own
+  state at its start, all segments together (one ``abaInParallel`` call per RK4 stage), and its
+  end is compared with the plan's state there. The largest gaps (``defect`` rad,
+  ``defect_rate`` rad/s) measure how well the plan satisfies the robot's dynamics; the passive
+  torque residual (RNEA on the planned θ, θ̇, θ̈) is the same question asked differently.
+- **open-loop sensitivity**: the same batch carries each segment perturbed along every state
+  direction, so the segments' transition matrices give how much the motion amplifies an error
+  from start to end (``amplification``), and, to first order, where a replay of the plan's
+  torques ends (``final_error``, ``final_rate``) and where a replay of its torques sampled at
+  ``replay_rate`` Hz (linear between samples, as in a file written at that rate) ends
+  (``replay_error``).
+
+A plan is refused only when it is not exact (:func:`passes`); the search's other postures are
+tried first. An exact but sensitive plan is returned with its amplification stated: run it
+closed loop (:func:`nonholo.simulate`). :func:`reference` is the slow, tight check: one
+DOP853 simulation of the whole plan (:func:`~nonholo.replay.simulate_open_loop`).
 """
 
 from __future__ import annotations
@@ -19,6 +32,7 @@ import numpy as np
 
 from .connection import take
 from .errors import NoPlanError
+from .model import UnderactuatedRobot
 from .problem import Problem
 from .replay import simulate_open_loop
 from .results import Check, Plan, build_plan
@@ -26,46 +40,188 @@ from .search import Found
 
 log = logging.getLogger(__name__)
 
-#: A plan whose independent simulation ends farther than this from the goal (rad), or turning
-#: faster than CHECK_RATE (rad/s), is refused rather than returned.
-CHECK_ERROR = 1e-4
-CHECK_RATE = 1e-3
-#: Other postures tried, best first, when the plan found fails its own check.
+#: A plan is exact when re-simulating any segment from its own state lands within this of it
+#: (rad; rad/s for the rates).
+DEFECT_TOL = 1e-6
+DEFECT_RATE_TOL = 1e-5
+#: Longest segment of the multiple shooting (s), its RK4 steps, and the most segments.
+SEGMENT = 0.025
+SEGMENT_STEPS = 16
+MAX_SEGMENTS = 8000
+#: RK4 steps of each segment's transition matrix (a divisor of SEGMENT_STEPS: its stages are
+#: among the segment's), and the size of the perturbations that give it (rad, rad/s): the
+#: sensitivity needs far less accuracy than the defects.
+SENSITIVITY_STEPS = 4
+PERTURBATION = 1e-6
+#: Other postures tried, best first, when the plan found is not exact.
 CHECK_RETRIES = 6
 #: How far (rad) another posture must be from one whose plan failed its check to be tried.
 RETRY_APART = 0.05
+#: The default rate (Hz) of the sampled torques whose replay the check reports.
+REPLAY_RATE = 1000.0
 
 
-def verify(plan: Plan) -> Check:
-    """The plan's :class:`~nonholo.results.Check`: residual and independent simulation."""
-    def end(**kw: float) -> tuple[float, float]:
-        sim = simulate_open_loop(plan, **kw)
-        return (float(np.abs(sim.q[-1] - plan.goal_unwrapped).max()),
-                float(np.abs(sim.dq[-1]).max()))
+def _segments(plan: Plan) -> np.ndarray:
+    """Segment bounds (K + 1,): the plan's breaks, each piece cut into equal segments of at
+    most :data:`SEGMENT` s (longer when a very long plan would need more than
+    :data:`MAX_SEGMENTS`)."""
+    breaks = np.array(plan.breaks())
+    pieces = [(lo, hi) for lo, hi in zip(breaks[:-1], breaks[1:]) if hi > lo]
+    seg = max(SEGMENT, (breaks[-1] - breaks[0]) / MAX_SEGMENTS)
+    bounds = [pieces[0][0]]
+    for lo, hi in pieces:
+        k = max(1, int(np.ceil((hi - lo) / seg - 1e-9)))
+        bounds.extend(lo + (hi - lo) * np.arange(1, k + 1) / k)
+    return np.array(bounds)
 
-    err, rate = end()
-    if err > 0.1 * CHECK_ERROR or rate > 0.1 * CHECK_RATE:
-        # Near the thresholds, the simulation's own error must not decide the verdict
-        # (a sensitive arm amplifies it): redo it 100 times tighter, torques at 16 kHz.
-        err, rate = end(rtol=1e-13, atol=1e-13, torque_rate=16000.0)
-    return Check(residual_max=plan.passive_residual(), final_error=err, final_rate=rate)
+
+def _stage_times(t0: np.ndarray, t1: np.ndarray, steps: int) -> np.ndarray:
+    """RK4 stage times (K, 2·steps + 1) of each segment, its ends just inside it (so that a
+    torque that jumps at a break is read on the segment's own side)."""
+    u = np.linspace(0.0, 1.0, 2 * steps + 1)
+    u[0], u[-1] = 1e-9, 1.0 - 1e-9
+    return t0[:, None] + (t1 - t0)[:, None] * u[None, :]
+
+
+def _file_torques(plan: Plan, t: np.ndarray, rate: float) -> np.ndarray:
+    """The torques of a file sampled at ``rate`` Hz from 0 (and at the end), linear between
+    samples, at times ``t``: only the samples around each time are evaluated, so a plan of
+    hours costs no more than its stages. (len(t), n)."""
+    T = plan.durations.total
+    lo = np.clip(np.floor(t * rate + 1e-9), 0, None)
+    t_lo = np.minimum(lo / rate, T)
+    t_hi = np.minimum((lo + 1) / rate, T)  # the last sample is at T
+    both = plan.sample(np.concatenate([t_lo, t_hi])).tau
+    a, b = both[: t.size], both[t.size:]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        w = np.where(t_hi > t_lo, (t - t_lo) / (t_hi - t_lo), 0.0)
+    return a + np.clip(w, 0.0, 1.0)[:, None] * (b - a)
+
+
+def _rk4(robot: UnderactuatedRobot, x: np.ndarray, h: np.ndarray, tau: np.ndarray
+         ) -> np.ndarray:
+    """RK4 on forward dynamics (ABA, τ given at the stage times: (B, 2·steps + 1, n)) for a
+    batch of B states (B, 2n) over steps of ``h`` (B, 1) s: one ``abaInParallel`` call per
+    stage for the whole batch."""
+    n = robot.n
+
+    def f(x: np.ndarray, tq: np.ndarray) -> np.ndarray:
+        return np.concatenate([x[:, n:], robot.aba(x[:, :n], x[:, n:], tq)], axis=1)
+
+    for j in range((tau.shape[1] - 1) // 2):
+        k1 = f(x, tau[:, 2 * j])
+        k2 = f(x + 0.5 * h * k1, tau[:, 2 * j + 1])
+        k3 = f(x + 0.5 * h * k2, tau[:, 2 * j + 1])
+        k4 = f(x + h * k3, tau[:, 2 * j + 2])
+        x = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return x
+
+
+def verify(plan: Plan, rate: float = REPLAY_RATE) -> Check:
+    """The plan's :class:`~nonholo.results.Check`: exactness (multiple-shooting defects and
+    the passive torque residual) and open-loop sensitivity (amplification; where replays of
+    its torques, exact and sampled at ``rate`` Hz, end). See the module."""
+    r = plan.robot
+    n, P = r.n, 2 * r.n
+    bounds = _segments(plan)
+    t0, t1 = bounds[:-1], bounds[1:]
+    K = t0.size
+    ref = plan.sample(bounds)
+    x_plan = np.concatenate([ref.q, ref.dq], axis=1)  # (K + 1, 2n)
+    # The plan's torques at every stage (and its passive residual there), and a file's.
+    times = _stage_times(t0, t1, SEGMENT_STEPS)
+    smp, residual = plan.sample_with_residual(times.ravel())
+    exact = smp.tau.reshape(times.shape + (n,))
+    sampled = _file_torques(plan, times.ravel(), rate).reshape(times.shape + (n,))
+    # Exactness: every segment from the plan's state, with the plan's and the file's torques.
+    h = np.tile((t1 - t0) / SEGMENT_STEPS, 2)[:, None]
+    end = _rk4(r, np.concatenate([x_plan[:-1], x_plan[:-1]]), h,
+               np.concatenate([exact, sampled]))
+    d_exact, d_file = end[:K] - x_plan[1:], end[K:] - x_plan[1:]
+    # Sensitivity: each segment's transition matrix, by perturbing every state direction.
+    every = SEGMENT_STEPS // SENSITIVITY_STEPS
+    xs = (x_plan[:-1, None, :] + PERTURBATION * np.eye(P)[None]).reshape(-1, P)
+    hs = np.repeat((t1 - t0) / SENSITIVITY_STEPS, P)[:, None]
+    ends = _rk4(r, np.concatenate([x_plan[:-1], xs]), np.concatenate([hs[::P], hs]),
+                np.concatenate([exact[:, ::every], np.repeat(exact[:, ::every], P, axis=0)]))
+    phi = np.transpose(ends[K:].reshape(K, P, P) - ends[:K, None, :], (0, 2, 1)) / PERTURBATION
+    # A replay's deviation from the plan, to first order: e_{k+1} = Φ_k e_k + d_k.
+    e_exact, e_file, total = np.zeros(P), np.zeros(P), np.eye(P)
+    for k in range(K):
+        e_exact = phi[k] @ e_exact + d_exact[k]
+        e_file = phi[k] @ e_file + d_file[k]
+        total = phi[k] @ total
+    return Check(
+        residual_max=float(np.abs(residual).max()),
+        defect=float(np.abs(d_exact[:, :n]).max()),
+        defect_rate=float(np.abs(d_exact[:, n:]).max()),
+        final_error=float(np.abs(e_exact[:n]).max()),
+        final_rate=float(np.abs(x_plan[-1, n:] + e_exact[n:]).max()),
+        amplification=float(np.linalg.norm(total, 2)),
+        replay_rate=float(rate),
+        replay_error=float(np.abs(e_file[:n]).max()),
+        segments=int(K),
+    )
+
+
+def reference(plan: Plan) -> tuple[float, float]:
+    """The tight reference: one DOP853 simulation of the whole plan's torques from rest at the
+    start (rtol = atol = 1e-13, torques splined at 16 kHz). Where it ends: max |θ(T) − goal|
+    (rad) and max |θ̇(T)| (rad/s)."""
+    sim = simulate_open_loop(plan, rtol=1e-13, atol=1e-13, torque_rate=16000.0)
+    return (float(np.abs(sim.q[-1] - plan.goal_unwrapped).max()),
+            float(np.abs(sim.dq[-1]).max()))
+
+
+def reference_defects(plan: Plan, rtol: float = 1e-12) -> tuple[float, float]:
+    """The multiple-shooting defects of :func:`verify` by a tight reference: each segment
+    re-simulated from the plan's state with DOP853 (``rtol``, atol 1e-14) on the plan's
+    torques (splined at 16 kHz within the segment), one segment at a time. Slow; for tests
+    and benchmarks. Returns the largest gaps (rad, rad/s)."""
+    from scipy.integrate import solve_ivp
+    from scipy.interpolate import CubicSpline
+
+    r = plan.robot
+    n = r.n
+    bounds = _segments(plan)
+    ref = plan.sample(bounds)
+    worst_q = worst_v = 0.0
+    for k, (lo, hi) in enumerate(zip(bounds[:-1], bounds[1:])):
+        t = np.linspace(lo, hi, max(8, int(np.ceil((hi - lo) * 16000.0))) + 1)
+        inner = t.copy()
+        inner[0], inner[-1] = lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo)
+        spl = CubicSpline(t, plan.sample(inner).tau, axis=0)
+
+        def rhs(tt: float, y: np.ndarray) -> np.ndarray:
+            return np.concatenate([y[n:], r.forward_dynamics(y[:n], y[n:], spl(tt))])
+
+        y0 = np.concatenate([ref.q[k], ref.dq[k]])
+        sol = solve_ivp(rhs, (lo, hi), y0, method="DOP853", rtol=rtol, atol=1e-14)
+        gap = sol.y[:, -1] - np.concatenate([ref.q[k + 1], ref.dq[k + 1]])
+        worst_q = max(worst_q, float(np.abs(gap[:n]).max()))
+        worst_v = max(worst_v, float(np.abs(gap[n:]).max()))
+    return worst_q, worst_v
 
 
 def passes(check: Check) -> bool:
-    """The check's simulation lands on the goal, at rest, within the thresholds."""
-    return check.final_error <= CHECK_ERROR and check.final_rate <= CHECK_RATE
+    """The plan satisfies the robot's dynamics: every segment re-simulated from the plan's
+    own state lands on it (:data:`DEFECT_TOL`, :data:`DEFECT_RATE_TOL`)."""
+    return check.defect <= DEFECT_TOL and check.defect_rate <= DEFECT_RATE_TOL
 
 
-def verified(plan: Plan, problem: Problem, found: Found) -> Plan:
-    """``plan`` with its check when it passes; otherwise the first of the search's other
+def verified(plan: Plan, problem: Problem, found: Found, rate: float = REPLAY_RATE) -> Plan:
+    """``plan`` with its check when it is exact; otherwise the first of the search's other
     candidate postures (integrated in full, best first, away from those that failed) whose
-    plan passes. If none does, refuse: never a silently wrong plan."""
-    first = verify(plan)
+    plan is. If none is, refuse: never a silently wrong plan. ``rate``: see :func:`verify`."""
+    first = verify(plan, rate)
     if passes(first):
+        if first.sensitive:
+            log.info("the plan is exact but sensitive: it amplifies a start error %.3g-fold; "
+                     "run it closed loop", first.amplification)
         return plan.with_check(first)
-    log.info("the plan at θ_am = %s fails its check (ends %.2g rad from the goal); trying "
-             "the search's other postures", np.round(plan.intermediate, 4).tolist(),
-             first.final_error)
+    log.info("the plan at θ_am = %s is not exact (a segment re-simulated lands %.2g rad "
+             "off); trying the search's other postures", np.round(plan.intermediate, 4).tolist(),
+             first.defect)
     failed = [plan.intermediate]
     cands = np.atleast_2d(found.candidates)
     if cands.size:
@@ -80,7 +236,7 @@ def verified(plan: Plan, problem: Problem, found: Found) -> Plan:
                 "check, the next passed", refined_total=float(conn.total[i]))
             alt = build_plan(problem, cands[i], take(conn, int(i)),
                              path_a.rows(slice(i, i + 1)), path_b.rows(slice(i, i + 1)), report)
-            check = verify(alt)
+            check = verify(alt, rate)
             if passes(check):
                 log.info("the posture %s passes its check (%.4g s instead of %.4g s)",
                          np.round(cands[i], 4).tolist(), alt.durations.total,
@@ -89,10 +245,9 @@ def verified(plan: Plan, problem: Problem, found: Found) -> Plan:
             failed.append(cands[i])
     d = plan.durations
     raise NoPlanError(
-        f"the plan found fails its own check: the independent simulation ends "
-        f"{first.final_error:.2g} rad from the goal and turning at {first.final_rate:.2g} rad/s "
-        f"(allowed {CHECK_ERROR:g} rad, {CHECK_RATE:g} rad/s) after {d.total:.4g} s, "
-        f"{d.free:.4g} s of it free rotation, and {len(failed) - 1} other postures failed too: "
-        "the motion is open-loop unstable or too sensitive, or the integrator too coarse; try "
-        "more integrator steps (--steps), a free-rotation margin (--min-free), or another goal"
+        f"the plan found fails its own check: re-simulated by forward dynamics from its own "
+        f"states, a segment lands {first.defect:.2g} rad and {first.defect_rate:.2g} rad/s off "
+        f"the plan (allowed {DEFECT_TOL:g} rad, {DEFECT_RATE_TOL:g} rad/s) in a motion of "
+        f"{d.total:.4g} s, and {len(failed) - 1} other postures failed too: the integrator is "
+        "too coarse for this motion; try more integrator steps (--steps) or another goal"
     )

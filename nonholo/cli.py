@@ -33,15 +33,20 @@ from typing import Any, NoReturn
 
 import numpy as np
 
+from typing import TYPE_CHECKING
+
 from .constants import DEFAULT_STEPS, PAPER_FIG5, PAPER_GOAL, PAPER_MAX_ACC, PAPER_START
 from .errors import InputError, NonholoError
-from .integrate import RK4, Adaptive
 from .output import FIGURE_SUFFIXES, HTML_SUFFIXES, check_output_path, write_samples
-from .planner import plan
 from .profiles import Profile, make_profile
-from .results import Plan
 from .robots import DEFAULT_ROBOT, bundled_robots, load
-from .search import SearchOptions
+
+if TYPE_CHECKING:
+    from .integrate import RK4, Adaptive
+    from .results import Plan
+
+# The planner and what it needs (Pinocchio, scipy) are imported by the commands that plan,
+# so that `nonholo --help` and `nonholo robots` start at once.
 
 
 class _Parser(argparse.ArgumentParser):
@@ -172,7 +177,10 @@ def build_parser() -> argparse.ArgumentParser:
     _plan_args(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", metavar="FILE",
-                   help="write t, q, dq, ddq, tau sampled at 1 kHz to FILE.npz or FILE.csv")
+                   help="write t, q, dq, ddq, tau sampled at --rate to FILE.npz or FILE.csv")
+    p.add_argument("--rate", type=float, default=1000.0, metavar="HZ",
+                   help="samples per second of --out (default 1000); the check says where a "
+                        "replay of the file's torques (linear between samples) ends")
 
     sm = sub.add_parser("simulate", help="plan, then simulate the plan under the feedback of "
                                          "Sec. 4 (or feed-forward) on a perturbed robot")
@@ -200,8 +208,11 @@ def build_parser() -> argparse.ArgumentParser:
                     help="control period, s, zero-order hold (default 0.001: 1 kHz)")
     sm.add_argument("--json", action="store_true", help="print one JSON object")
     sm.add_argument("--out", metavar="FILE",
-                    help="write t, q, dq, ddq, tau, e_p, de_p, law at the control rate to "
+                    help="write t, q, dq, ddq, tau, e_p, de_p, law sampled at --rate to "
                          "FILE.npz or FILE.csv")
+    sm.add_argument("--rate", type=float, default=1000.0, metavar="HZ",
+                    help="samples per second of --out (default 1000): states interpolated, "
+                         "torques and laws as held by the controller")
 
     mp = sub.add_parser("map", help="plan to every goal of a grid (the paper's Fig. 4): CSV "
                                     "and heat map")
@@ -304,6 +315,8 @@ def _profile(args: argparse.Namespace) -> Profile:
 
 
 def _integrator(args: argparse.Namespace) -> RK4 | Adaptive:
+    from .integrate import RK4, Adaptive
+
     if args.integrator == "rk4":
         if args.steps < 1:
             raise InputError(f"--steps must be at least 1, got {args.steps}")
@@ -340,15 +353,24 @@ def _table(result: Plan, elapsed: float) -> str:
     ]
     if result.check is not None:
         c = result.check
-        lines.append(f"  check                 passive torque residual {c.residual_max:.2e} N m;"
-                     f" independent simulation ends {c.final_error:.2e} rad from the goal, "
-                     f"{c.final_rate:.2e} rad/s")
+        lines.append(f"  check                 exact: re-simulated by forward dynamics, segments "
+                     f"land within {c.defect:.1e} rad, {c.defect_rate:.1e} rad/s of the plan; "
+                     f"passive torque residual {c.residual_max:.1e} N m")
+        lines.append(f"  open loop             a replay of the torques ends {c.final_error:.1e} "
+                     f"rad from the goal ({c.replay_error:.1e} rad with them sampled at "
+                     f"{c.replay_rate:g} Hz); a start error grows {c.amplification:.3g}-fold")
+        if c.sensitive:
+            lines.append("  advice                the motion is sensitive: run it closed loop "
+                         "(nonholo simulate), or sample it faster (--rate)")
     return "\n".join(lines)
 
 
 def _load_and_plan(args: argparse.Namespace, *, verify: bool) -> tuple[Plan, float]:
     """The robot and plan of the plan arguments shared by plan, simulate and play, and the
     planning time (s)."""
+    from .planner import plan
+    from .search import SearchOptions
+
     torque = _limit_arg(args.torque_limits, "--torque-limits")
     velocity = _limit_arg(args.velocity_limits, "--velocity-limits")
     robot = load(args.robot, urdf=args.urdf, passive=args.passive, gravity=args.gravity == "on",
@@ -360,11 +382,17 @@ def _load_and_plan(args: argparse.Namespace, *, verify: bool) -> tuple[Plan, flo
                   max_jerk=args.jerk,
                   search_options=SearchOptions(mode=args.search, seed=args.seed,
                                                min_free=args.min_free),
-                  verify=verify)
+                  verify=verify, replay_rate=getattr(args, "rate", 1000.0))
     return result, time.perf_counter() - t0
 
 
+def _check_rate(rate: float) -> None:
+    if not (np.isfinite(rate) and rate > 0):
+        raise InputError(f"--rate must be a positive number of samples per second, got {rate}")
+
+
 def _cmd_plan(args: argparse.Namespace) -> int:
+    _check_rate(args.rate)
     if args.out:
         check_output_path(args.out)
     result, elapsed = _load_and_plan(args, verify=True)
@@ -374,9 +402,9 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             # the samples and the plan's own arrays (s-tables, κ, durations): `nonholo plot`
             from .planfile import PlanFile
 
-            PlanFile.from_plan(result).save(args.out)
+            PlanFile.from_plan(result, args.rate).save(args.out)
         else:
-            smp = result.sample_rate(1000.0)
+            smp = result.sample_rate(args.rate)
             write_samples(args.out, robot.joint_names, {"t": smp.t, "q": smp.q, "dq": smp.dq,
                                                         "ddq": smp.ddq, "tau": smp.tau})
     if args.json:
@@ -392,6 +420,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from .feedback import LAW_NAMES
     from .simulate import simulate
 
+    _check_rate(args.rate)
     if args.out:
         check_output_path(args.out)
     for flag, value in (("--passive-error", args.passive_error), ("--mass-error",
@@ -416,10 +445,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
                    inertia_error=args.inertia_error, torque_noise=args.torque_noise,
                    encoder_resolution=args.encoder, period=args.period, seed=args.seed)
     if args.out:
-        smp = sim.samples
-        write_samples(args.out, robot.joint_names,
-                      {"t": smp.t, "q": smp.q, "dq": smp.dq, "ddq": smp.ddq, "tau": smp.tau,
-                       "e_p": sim.e_p, "de_p": sim.de_p, "law": sim.law.astype(float)})
+        write_samples(args.out, robot.joint_names, sim.arrays(args.rate))
     summary = {"controller": args.controller, "final_error": sim.final_error,
                "final_passive_error": sim.final_passive_error, "final_rate": sim.final_rate,
                "rest_time": sim.rest_time, "kappa_b": sim.kappa_b,
@@ -441,6 +467,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 def _cmd_map(args: argparse.Namespace) -> int:
     from .maps import RobotSpec, feasibility_map
+    from .search import SearchOptions
 
     csv_path = check_output_path(args.csv, (".csv",), "--csv")
     if args.image:
@@ -540,6 +567,9 @@ def _cmd_play(args: argparse.Namespace) -> int:
 
 def demo_plans() -> tuple[Plan, Plan]:
     """The paper's example planned with the paper's search, and refined."""
+    from .planner import plan
+    from .search import SearchOptions
+
     robot = load(DEFAULT_ROBOT, passive="joint2")
     paper = plan(robot, PAPER_START, PAPER_GOAL, max_acc=PAPER_MAX_ACC,
                  search_options=SearchOptions(mode="grid"))
@@ -579,7 +609,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         c = p.check
         assert c is not None
         print(f"  check ({label}): passive torque residual {c.residual_max:.1e} N m; "
-              f"independent simulation ends {c.final_error:.1e} rad from the goal")
+              f"a replay of its torques ends {c.final_error:.1e} rad from the goal")
     print("'paper search': theta_a0 +/- pi at pi/180, every candidate integrated (--search "
           "grid); 'refined': the default fast search, 16 times finer, up to where the free "
           "rotation vanishes.")

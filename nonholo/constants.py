@@ -23,3 +23,6 @@ PAPER_FIG5 = {"intermediate": -0.541, "swing_a": 0.520, "free": 0.018, "swing_b"
 DEFAULT_STEPS = 128
 #: The longest positioning time (s) a candidate may have: beyond, rates are numerical zeros.
 MAX_TOTAL = 1e9
+#: A plan that amplifies a start error more than this is said to be sensitive (a start error
+#: of 1e-7 rad, a replay's round-off, then ends 1e-4 rad off): run it closed loop.
+SENSITIVE_AMPLIFICATION = 1000.0

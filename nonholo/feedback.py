@@ -36,10 +36,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import PPoly
 
 from .errors import InputError
-from .integrate import PassivePath
+from .integrate import PassivePath, QuinticSpline
 from .model import UnderactuatedRobot
 from .constants import TWO_PI
 from .results import Phase, Plan
@@ -101,7 +100,7 @@ class DesiredPath:
 
     def __init__(self, swing: Swing, table: PassivePath, offset: float = 0.0) -> None:
         self.swing = swing
-        self.spline: PPoly = table.spline()
+        self.spline: QuinticSpline = table.spline()
         self.offset = float(offset)
         self.length = float(swing.length)
         # x(s) is monotonic; a dense table inverts it, Newton steps polish.

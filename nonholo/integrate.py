@@ -23,7 +23,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-from scipy.interpolate import PPoly
 
 from .errors import InputError
 from .model import UnderactuatedRobot
@@ -110,7 +109,7 @@ class PassivePath:
         """d²θ_p/ds² at the nodes as limits from the left (``ddtheta`` without kinks)."""
         return self.ddtheta if self.ddtheta_left is None else self.ddtheta_left
 
-    def spline(self, row: int = 0) -> PPoly:
+    def spline(self, row: int = 0) -> QuinticSpline:
         """Quintic Hermite interpolant of θ_p(s) of swing ``row`` through θ_p, dθ_p/ds and
         d²θ_p/ds² at the nodes (one-sided second derivatives at kinks), in closed form."""
         return quintic_hermite(self.s, self.theta[row], self.dtheta[row], self.ddtheta[row],
@@ -142,12 +141,66 @@ def _quintic_coefficients(x: np.ndarray, y: np.ndarray, dy: np.ndarray, ddy: np.
     return np.stack([c5, c4, c3, c2, d0, y0])
 
 
+class QuinticSpline:
+    """A piecewise quintic in power form (coefficients (6, m-1), highest first, on ascending
+    breakpoints ``x`` (m,)): what ``scipy.interpolate.PPoly`` evaluates, without importing
+    scipy. ``spline(s, nu)`` is the ``nu``-th derivative (nu <= 5); outside the breakpoints the
+    end pieces extrapolate."""
+
+    def __init__(self, c: np.ndarray, x: np.ndarray) -> None:
+        self.c = np.asarray(c, dtype=float)
+        self.x = np.asarray(x, dtype=float)
+
+    def __call__(self, s: np.ndarray | float, nu: int = 0) -> np.ndarray:
+        s = np.asarray(s, dtype=float)
+        i = np.clip(np.searchsorted(self.x, s, side="right") - 1, 0, self.x.size - 2)
+        t = s - self.x[i]
+        k = self.c.shape[0] - 1  # degree
+        out = np.zeros(np.shape(s))
+        for j in range(k - nu + 1):  # Horner on the nu-th derivative's coefficients
+            power = k - j  # the power of this coefficient in the polynomial itself
+            factor = float(np.prod(np.arange(power - nu + 1, power + 1))) if nu else 1.0
+            out = out * t + factor * self.c[j][i]
+        return out
+
+
+def not_a_knot(x: np.ndarray, y: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """The not-a-knot cubic spline through ``y`` (m, k) at ascending nodes ``x`` (m,), m >= 4,
+    evaluated at ``at`` (F,): (F, k). The interpolant of ``scipy.interpolate.CubicSpline``
+    (its default boundary condition), without importing scipy."""
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    dx = np.diff(x)
+    slope = np.diff(y, axis=0) / dx[:, None]
+    m = x.size
+    A = np.zeros((m, m))
+    b = np.empty_like(y)
+    i = np.arange(1, m - 1)
+    A[i, i - 1] = dx[1:]
+    A[i, i] = 2.0 * (dx[:-1] + dx[1:])
+    A[i, i + 1] = dx[:-1]
+    b[1:-1] = 3.0 * (dx[1:, None] * slope[:-1] + dx[:-1, None] * slope[1:])
+    d = x[2] - x[0]
+    A[0, 0], A[0, 1] = dx[1], d
+    b[0] = ((dx[0] + 2.0 * d) * dx[1] * slope[0] + dx[0] ** 2 * slope[1]) / d
+    d = x[-1] - x[-3]
+    A[-1, -1], A[-1, -2] = dx[-2], d
+    b[-1] = ((dx[-1] ** 2 * slope[-2] + (2.0 * d + dx[-1]) * dx[-2] * slope[-1]) / d)
+    s = np.linalg.solve(A, b)  # the slopes at the nodes
+    j = np.clip(np.searchsorted(x, at, side="right") - 1, 0, m - 2)
+    h = dx[j][:, None]
+    t = (np.asarray(at, dtype=float) - x[j])[:, None]
+    c2 = (3.0 * slope[j] - 2.0 * s[j] - s[j + 1]) / h
+    c3 = (s[j] + s[j + 1] - 2.0 * slope[j]) / h**2
+    return y[j] + t * (s[j] + t * (c2 + t * c3))
+
+
 def quintic_hermite(x: np.ndarray, y: np.ndarray, dy: np.ndarray, ddy: np.ndarray,
-                    ddy_left: np.ndarray | None = None) -> PPoly:
+                    ddy_left: np.ndarray | None = None) -> QuinticSpline:
     """The piecewise quintic through values, first and second derivatives at ascending nodes
     ``x`` (the interpolant of ``BPoly.from_derivatives``, built vectorised); with
     ``ddy_left``, second derivatives that jump at the nodes (limits from the left)."""
-    return PPoly(_quintic_coefficients(x, y, dy, ddy, ddy_left), x)
+    return QuinticSpline(_quintic_coefficients(x, y, dy, ddy, ddy_left), x)
 
 
 def densify(path: PassivePath) -> PassivePath:

@@ -304,6 +304,16 @@ class UnderactuatedRobot:
         pin.rneaInParallel(1, self._pool(gravity), q, v, a, tau)
         return tau.T
 
+    def aba(self, theta: np.ndarray, dtheta: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Forward dynamics θ̈ = M⁻¹(τ − b − g) with the model's gravity, batched: (B, n) in,
+        (B, n) out, by one ``pinocchio.abaInParallel`` call (Pinocchio's ABA)."""
+        q = self.configuration(np.asarray(theta, dtype=float))
+        v = np.asfortranarray(np.asarray(dtheta, dtype=float).T)
+        t = np.asfortranarray(np.asarray(tau, dtype=float).T)
+        out = np.empty((self.n, q.shape[1]), order="F")
+        pin.abaInParallel(1, self._pool(True), q, v, t, out)
+        return out.T
+
     def passive_acceleration(
         self, theta: np.ndarray, dtheta: np.ndarray, ddtheta_a: np.ndarray
     ) -> np.ndarray:

@@ -70,6 +70,7 @@ def plan(
     search_options: SearchOptions | None = None,
     cache: SwingACache | None = None,
     verify: bool = True,
+    replay_rate: float = 1000.0,
 ) -> Plan:
     """Plan a rest-to-rest positioning from ``start`` to ``goal`` (Sec. 3).
 
@@ -97,13 +98,18 @@ def plan(
             grid, span, step, candidates, seed, ...); default ``SearchOptions()``.
         cache: A :class:`~nonholo.problem.SwingACache` shared by several plans from one start
             (a map's goals); default: one for this plan.
-        verify: Check the plan (passive torque residual, independent simulation) and refuse it
-            if the simulation misses the goal.
+        verify: Check the plan by forward dynamics (:mod:`nonholo.check`): exactness (refused
+            when not exact) and open-loop sensitivity, in ``plan.check``.
+        replay_rate: The rate (Hz) at which the plan's torques will be sampled (a file's,
+            a controller's): the check says where a replay of them at that rate ends.
 
     Raises:
         InputError: bad angles, limits or options. NoPlanError: no posture meets the sign
         condition within the constraints, or no plan passes its check.
     """
+    if not (isinstance(replay_rate, (int, float, np.floating)) and np.isfinite(replay_rate)
+            and replay_rate > 0):
+        raise InputError(f"replay_rate must be a positive rate in Hz, got {replay_rate!r}")
     options = search_options if search_options is not None else SearchOptions()
     if not isinstance(options, SearchOptions):
         raise InputError(f"search_options must be a nonholo.SearchOptions, got {options!r}")
@@ -140,4 +146,4 @@ def plan(
     found = search(problem, options, family, cycloid)
     result = build_plan(problem, found.mid, found.conn, found.path_a, found.path_b,
                         found.report, found.profiles)
-    return verified(result, problem, found) if verify else result
+    return verified(result, problem, found, float(replay_rate)) if verify else result

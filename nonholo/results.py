@@ -14,13 +14,12 @@ from enum import IntEnum
 from typing import Any
 
 import numpy as np
-from scipy.interpolate import PPoly
 
 from .connection import Connection
-from .constants import TWO_PI
+from .constants import SENSITIVE_AMPLIFICATION, TWO_PI
 from .constraints import ConstraintSet
 from .errors import NoPlanError
-from .integrate import Integrator, PassivePath
+from .integrate import Integrator, PassivePath, QuinticSpline
 from .model import UnderactuatedRobot
 from .problem import Problem
 from .profiles import Profile
@@ -76,23 +75,43 @@ class Samples:
 
 @dataclass(frozen=True)
 class Check:
-    """A plan's self-check: physics against physics.
+    """A plan's self-check by forward dynamics (:mod:`nonholo.check`): physics against physics.
 
     Attributes:
         residual_max: max |τ_p| along a dense sampling of the plan (N m): the passive joint's
             torque from Pinocchio's RNEA on the planned θ, θ̇, θ̈; zero up to integrator error.
-        final_error: max over joints of |θ_sim(T) − θ_goal| (rad), where θ_sim comes from an
-            independent forward simulation (Pinocchio ABA, τ_p = 0, the plan's τ_a, DOP853).
-        final_rate: max over joints of |θ̇_sim(T)| (rad/s).
+        defect, defect_rate: exactness: the largest gap (rad, rad/s) between a segment of the
+            plan re-simulated from the plan's own state (Pinocchio ABA, τ_p = 0, the plan's
+            τ_a) and the plan at the segment's end.
+        final_error: max over joints of |θ(T) − θ_goal| (rad) for an open-loop replay of the
+            plan's torques from the start (to first order in the defects).
+        final_rate: max over joints of |θ̇(T)| of that replay (rad/s).
+        amplification: how much the motion amplifies a start error (the spectral norm of
+            the state transition matrix from start to end; 1 for none).
+        replay_rate: the rate (Hz) of the sampled torques of ``replay_error``.
+        replay_error: where a replay of the torques sampled at ``replay_rate`` (linear between
+            samples, as in a file written at that rate) ends: max |θ(T) − θ_goal| (rad).
+        segments: segments of the multiple shooting.
     """
 
     residual_max: float
+    defect: float
+    defect_rate: float
     final_error: float
     final_rate: float
+    amplification: float
+    replay_rate: float
+    replay_error: float
+    segments: int
 
-    def summary(self) -> dict[str, float]:
-        return {"residual_max": self.residual_max, "final_error": self.final_error,
-                "final_rate": self.final_rate}
+    @property
+    def sensitive(self) -> bool:
+        """The motion amplifies a start error more than :data:`SENSITIVE_AMPLIFICATION`: run it
+        closed loop."""
+        return self.amplification > SENSITIVE_AMPLIFICATION
+
+    def summary(self) -> dict[str, float | int | bool]:
+        return {**dataclasses.asdict(self), "sensitive": self.sensitive}
 
 
 @dataclass(frozen=True, eq=False)
@@ -124,7 +143,7 @@ class Plan:
     check: Check | None = None
 
     @functools.cached_property
-    def _splines(self) -> tuple[PPoly, PPoly]:
+    def _splines(self) -> tuple[QuinticSpline, QuinticSpline]:
         return (self.path_a.spline(), self.path_b.spline())
 
     def with_check(self, check: Check) -> Plan:
@@ -163,6 +182,11 @@ class Plan:
 
         Before 0 the arm rests at the start; after the total time, at the goal.
         """
+        return self.sample_with_residual(t)[0]
+
+    def sample_with_residual(self, t: np.ndarray | float) -> tuple[Samples, np.ndarray]:
+        """:meth:`sample` and the passive joint's torque residual there (N m): RNEA's τ_p on
+        the planned θ, θ̇, θ̈ (zero up to the integrator's error), from the same call."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         r = self.robot
         d = self.durations
@@ -199,8 +223,9 @@ class Plan:
         th_p[rest] = self.goal_unwrapped[r.p]
         q, dq, ddq = r.join(th_a, th_p), r.join(dth_a, dth_p), r.join(ddth_a, ddth_p)
         tau = r.rnea(q, dq, ddq)
+        residual = tau[:, r.p].copy()
         tau[:, r.p] = 0.0  # the passive joint has no actuator; its residual is checked apart
-        return Samples(t=t, q=q, dq=dq, ddq=ddq, tau=tau, phase=phase.astype(int))
+        return Samples(t=t, q=q, dq=dq, ddq=ddq, tau=tau, phase=phase.astype(int)), residual
 
     def sample_rate(self, rate: float = 1000.0) -> Samples:
         """Samples at ``rate`` Hz from 0 to the total time inclusive."""

@@ -1,9 +1,10 @@
 """Small loaders: a URDF file, a robot we ship (``urdf/``), or an example-robot-data robot by name.
 
-Every loader returns an :class:`~nonholo.model.UnderactuatedRobot`. The URDF is read first with
-``yourdfpy`` (joint types, mimic tags), so that a malformed or unsupported file becomes a clear
-:class:`~nonholo.errors.RobotLoadError` or :class:`~nonholo.errors.UnsupportedRobotError` before
-Pinocchio sees it.
+Every loader returns an :class:`~nonholo.model.UnderactuatedRobot`. The URDF's XML is read
+first (joint types, links, mimic tags, efforts), so that a malformed or unsupported file becomes
+a clear :class:`~nonholo.errors.RobotLoadError` or :class:`~nonholo.errors.UnsupportedRobotError`
+before Pinocchio sees it; a file Pinocchio still cannot read is shown to ``yourdfpy`` for a
+diagnosis (it is slow to import, so only then).
 """
 
 from __future__ import annotations
@@ -18,11 +19,16 @@ from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import pinocchio as pin
 
 from .errors import InputError, RobotLoadError, UnsupportedRobotError
-from .model import UnderactuatedRobot
+
+if TYPE_CHECKING:
+    import pinocchio as pin
+
+    from .model import UnderactuatedRobot
 
 #: The robot loaded by ``nonholo demo`` and the default of the CLI.
 DEFAULT_ROBOT = "planar_2r"
@@ -47,7 +53,7 @@ def _example_robot_data_names() -> list[str]:
 
 @dataclass(frozen=True)
 class UrdfInfo:
-    """What the URDF says that Pinocchio does not keep (read with yourdfpy)."""
+    """What the URDF says that Pinocchio does not keep."""
 
     path: Path
     joint_types: dict[str, str]
@@ -71,32 +77,44 @@ def read_urdf(path: str | Path) -> UrdfInfo:
         raise RobotLoadError(f"{path} is not valid XML ({exc}); give a URDF file") from exc
     if root.tag != "robot":
         raise RobotLoadError(f"{path} is not a URDF: its root element is <{root.tag}>, not <robot>")
-    import yourdfpy  # slow to import (trimesh): only when a URDF is read
+    def attr(elem: ET.Element, key: str, what: str) -> str:
+        value = elem.get(key)
+        if value is None:
+            raise RobotLoadError(f"{path} is not a valid URDF: {what} has no '{key}' attribute")
+        return value
 
-    try:
-        urdf = yourdfpy.URDF.load(
-            str(path),
-            load_meshes=False,
-            build_scene_graph=False,
-            load_collision_meshes=False,
-            build_collision_scene_graph=False,
-        )
-    except Exception as exc:  # yourdfpy raises many kinds on bad files
-        raise RobotLoadError(f"{path} is not a valid URDF: {exc}") from exc
-    joints = urdf.robot.joints
-    links = [link.name for link in urdf.robot.links]
-    for kind, names in (("link", links), ("joint", [j.name for j in joints])):
-        dup = sorted({x for x in names if names.count(x) > 1})
+    links = [attr(link, "name", "a <link>") for link in root.findall("link")]
+    joints = root.findall("joint")
+    names = [attr(j, "name", "a <joint>") for j in joints]
+    for kind, items in (("link", links), ("joint", names)):
+        dup = sorted({x for x in items if items.count(x) > 1})
         if dup:
             raise RobotLoadError(f"{path} is not a valid URDF: duplicate {kind} name '{dup[0]}'")
-    for j in joints:
-        for role, link in (("parent", j.parent), ("child", j.child)):
+    types: dict[str, str] = {}
+    mimic: dict[str, str] = {}
+    efforts: dict[str, float | None] = {}
+    for j, name in zip(joints, names):
+        types[name] = attr(j, "type", f"joint '{name}'")
+        for role in ("parent", "child"):
+            elem = j.find(role)
+            if elem is None:
+                raise RobotLoadError(f"{path} is not a valid URDF: joint '{name}' has no <{role}>")
+            link = attr(elem, "link", f"the <{role}> of joint '{name}'")
             if link not in links:
                 raise RobotLoadError(
-                    f"{path} is not a valid URDF: joint '{j.name}' names {role} link "
+                    f"{path} is not a valid URDF: joint '{name}' names {role} link "
                     f"'{link}', which the file does not define"
                 )
-    types = {j.name: j.type for j in joints}
+        m = j.find("mimic")
+        if m is not None:
+            mimic[name] = attr(m, "joint", f"the <mimic> of joint '{name}'")
+        lim = j.find("limit")
+        effort = None if lim is None else lim.get("effort")
+        try:
+            efforts[name] = None if effort is None else float(effort)
+        except ValueError:
+            raise RobotLoadError(f"{path} is not a valid URDF: joint '{name}' has effort "
+                                 f"'{effort}', not a number") from None
     for name, kind in types.items():
         if kind not in _SUPPORTED_URDF_JOINTS:
             what = "a floating base" if kind == "floating" else f"a {kind} joint"
@@ -104,9 +122,20 @@ def read_urdf(path: str | Path) -> UrdfInfo:
                 f"{path.name}: joint '{name}' is {what}; the method needs a fixed-base chain of "
                 "revolute, continuous or prismatic joints"
             )
-    mimic = {j.name: j.mimic.joint for j in joints if j.mimic is not None}
-    efforts = {j.name: (j.limit.effort if j.limit is not None else None) for j in joints}
     return UrdfInfo(path=path, joint_types=types, mimic=mimic, efforts=efforts)
+
+
+def _diagnose(path: Path) -> str:
+    """What yourdfpy finds wrong with a URDF that Pinocchio could not read ('' if nothing):
+    it is slow to import (trimesh), so only a file that fails is shown to it."""
+    try:
+        import yourdfpy
+
+        yourdfpy.URDF.load(str(path), load_meshes=False, build_scene_graph=False,
+                           load_collision_meshes=False, build_collision_scene_graph=False)
+    except Exception as exc:  # yourdfpy raises many kinds on bad files
+        return f"yourdfpy: {exc}"
+    return ""
 
 
 def declared_passive(info: UrdfInfo) -> str:
@@ -140,6 +169,8 @@ def _captured_stderr() -> Iterator[Callable[[], str]]:
 def lock_reference(model: pin.Model, lock: Mapping[str, float]) -> tuple[list[int], np.ndarray]:
     """Joint ids to lock and the reference configuration holding them at the given angles
     (rad, or m), for ``pinocchio.buildReducedModel``. Checks names, values and limits."""
+    import pinocchio as pin
+
     names = [model.names[i] for i in range(1, model.njoints)]
     q_ref = pin.neutral(model)
     ids = []
@@ -175,6 +206,8 @@ def lock_reference(model: pin.Model, lock: Mapping[str, float]) -> tuple[list[in
 
 def lock_joints(model: pin.Model, lock: Mapping[str, float]) -> pin.Model:
     """Fix joints at given angles (rad, or m) with ``pinocchio.buildReducedModel``."""
+    import pinocchio as pin
+
     ids, q_ref = lock_reference(model, lock)
     return pin.buildReducedModel(model, ids, q_ref)
 
@@ -183,6 +216,10 @@ def _build(
     info: UrdfInfo, passive: str | None, gravity: bool, name: str,
     package_dirs: tuple[str, ...], lock: Mapping[str, float] | None = None,
 ) -> UnderactuatedRobot:
+    import pinocchio as pin
+
+    from .model import UnderactuatedRobot
+
     lock = dict(lock or {})
     if passive is None:
         passive = declared_passive(info)
@@ -193,7 +230,8 @@ def _build(
             model = pin.buildModelFromUrdf(str(info.path))
         except Exception as exc:
             raise RobotLoadError(
-                f"Pinocchio cannot read {info.path}: " + " ".join((said() + " " + str(exc)).split())
+                f"Pinocchio cannot read {info.path}: "
+                + " ".join((said() + " " + str(exc) + " " + _diagnose(info.path)).split())
             ) from exc
     if lock:
         model = lock_joints(model, lock)

@@ -22,7 +22,7 @@ from .connection import Connection, connect, take
 from .constants import TWO_PI
 from .constraints import Resolution
 from .errors import InputError, NoPlanError
-from .integrate import RK4, PassivePath
+from .integrate import RK4, PassivePath, not_a_knot
 from .problem import COARSE_MARGIN, Ends, Problem
 from .profiles import CYCLOID, BangBang, Cycloid, Profile, Trapezoid, make_profile
 
@@ -219,8 +219,6 @@ def _search_1d(problem: Problem, span: float, step: float, node_step: float,
     A of the i-th and Swing B of the j-th are independent, so every pairing (i, j) is ranked
     from the swings of the variants alone (the profiles' joint optimisation).
     """
-    from scipy.interpolate import CubicSpline
-
     r = problem.robot
     variants = variants or [problem.profiles]
     G = len(variants)
@@ -250,8 +248,8 @@ def _search_1d(problem: Problem, span: float, step: float, node_step: float,
     th_a, rate_a, k_a, in_a = (np.empty((G, F)) for _ in range(4))
     th_b, rate_b, k_b, in_b = (np.empty((G, F)) for _ in range(4))
     for g, ((pa, pb), e) in enumerate(zip(variants, ends)):
-        spl = CubicSpline(nodes, np.stack([e.theta_pA, e.rate_pA, e.theta_pB, e.rate_pB], 1))
-        th_a[g], rate_a[g], th_b[g], rate_b[g] = spl(fine).T
+        th_a[g], rate_a[g], th_b[g], rate_b[g] = not_a_knot(
+            nodes, np.stack([e.theta_pA, e.rate_pA, e.theta_pB, e.rate_pB], 1), fine).T
         k_a[g] = bound(pa, fine) * np.interp(fine, nodes,
                                              ratio(e.kappa_a_swing, bound(pa, nodes)))
         k_b[g] = bound(pb, xg - fine) * np.interp(fine, nodes,

@@ -76,6 +76,24 @@ class Simulation:
     rest_time: float | None
     kappa_b: float
 
+    def arrays(self, rate: float) -> dict[str, np.ndarray]:
+        """The run at ``rate`` Hz for a file: t, q, dq, ddq, e_p, de_p interpolated linearly,
+        tau and law as the controller held them (zero-order hold)."""
+        smp = self.samples
+        T = float(smp.t[-1])
+        t = np.arange(int(np.floor(T * rate + 1e-9)) + 1) / rate
+        held = np.clip(np.searchsorted(smp.t, t, side="right") - 1, 0, smp.t.size - 1)
+
+        def lin(a: np.ndarray) -> np.ndarray:
+            a = np.asarray(a, dtype=float)
+            if a.ndim == 1:
+                return np.interp(t, smp.t, a)
+            return np.stack([np.interp(t, smp.t, a[:, j]) for j in range(a.shape[1])], axis=1)
+
+        return {"t": t, "q": lin(smp.q), "dq": lin(smp.dq), "ddq": lin(smp.ddq),
+                "tau": smp.tau[held], "e_p": lin(self.e_p), "de_p": lin(self.de_p),
+                "law": self.law[held].astype(float)}
+
 
 def simulate(
     plan: Plan,

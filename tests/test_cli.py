@@ -85,8 +85,10 @@ def no_work(monkeypatch: pytest.MonkeyPatch) -> None:
     def forbidden(*args, **kwargs):
         raise AssertionError("the CLI loaded a robot or planned before refusing")
 
+    import nonholo.planner
+
     monkeypatch.setattr(cli, "load", forbidden)
-    monkeypatch.setattr(cli, "plan", forbidden)
+    monkeypatch.setattr(nonholo.planner, "plan", forbidden)  # the CLI imports it when it plans
 
 
 # ----------------------------------------------------------------------------- refusals, in-process

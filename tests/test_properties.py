@@ -10,11 +10,11 @@ and goal postures.
    start == goal) or returns a plan that is finite everywhere, respects its limits, is
    continuous in θ and θ̇ across the phases, satisfies the passive joint's equation of motion
    (Eq. 2) to integrator precision (small, and shrinking with the integrator's step), and
-   whose independent forward simulation reaches the goal (``plan.check.final_error <=
-   1e-4``). The planner refuses a plan that fails its own check; since that makes the last
-   point hold by construction, the check's verdict is tested against an accurate
-   re-simulation (100 times tighter) where it is close to its thresholds, and where it
-   refuses.
+   that is exact: re-simulated by forward dynamics segment by segment from its own states, it
+   lands on itself (the check's defects, and a tight DOP853 reference's, <= 1e-6 rad). The
+   planner refuses a plan that is not exact; the check's verdict is tested against the tight
+   reference where it refuses. A returned plan whose open-loop replay would miss the goal
+   (an unstable motion) must say it is sensitive.
 2. Sec. 3.1: the path θ_p(s) does not change with κ. Eq. 4 is integrated in *time* (scipy
    DOP853, Pinocchio CRBA and nonLinearEffects, nothing of nonholo's Eq. 8) for two different
    κ, and both runs lie on the κ = 1 s-table of ``integrate_swing``, with θ̇_p / κ on
@@ -47,6 +47,7 @@ from hypothesis.errors import InvalidArgument
 from scipy.integrate import solve_ivp
 
 import nonholo
+from nonholo.check import DEFECT_RATE_TOL, DEFECT_TOL, reference_defects
 from nonholo.errors import InputError, NoPlanError
 from nonholo.feedback import DesiredPath
 from nonholo.integrate import RK4, integrate_swing
@@ -401,7 +402,7 @@ def accurate_end(plan: nonholo.Plan) -> tuple[float, float]:
 @settings(max_examples=12, deadline=None, phases=NO_SHRINK,
           suppress_health_check=[HealthCheck.too_slow])
 @given(problems())
-def test_random_arm_plan_is_refused_or_reaches_the_goal(problem) -> None:
+def test_random_arm_plan_is_refused_or_exact(problem) -> None:
     spec, start, goal = problem
     start, goal = np.array(start), np.array(goal)
     assume(not np.array_equal(start, goal))
@@ -424,27 +425,27 @@ def test_random_arm_plan_is_refused_or_reaches_the_goal(problem) -> None:
             event("NoPlanError: sign condition or limits")
             return
         event("NoPlanError: the plan fails its own check")
-        # Refused because the independent simulation misses the goal: the plan itself must
-        # still be sound, and an accurate simulation must miss the goal too (within a
-        # factor 2 of the thresholds: the refusal is the check's judgement, not noise).
+        # Refused because the plan is not exact: a tight reference must find it inexact too
+        # (within a factor 2 of the bar: the refusal is the check's judgement, not noise).
         plan = nonholo.plan(robot, start, goal, verify=False, **kw)
-        check_plan_is_sound(robot, plan, start, goal, max_acc, finer(plan))
-        err, rate = accurate_end(plan)
-        note(f"refused: {msg}; accurate simulation {err:.3e} rad, {rate:.3e} rad/s")
-        assert err > 0.5 * FINAL_ERROR or rate > 0.5 * FINAL_RATE, (
-            f"refused although an accurate simulation ends {err:.2e} rad from the goal at "
-            f"{rate:.2e} rad/s: {msg}")
+        ref_q, ref_v = reference_defects(plan)
+        note(f"refused: {msg}; tight reference defects {ref_q:.3e} rad, {ref_v:.3e} rad/s")
+        assert ref_q > 0.5 * DEFECT_TOL or ref_v > 0.5 * DEFECT_RATE_TOL, (
+            f"refused although a tight reference finds defects of {ref_q:.2e} rad, "
+            f"{ref_v:.2e} rad/s: {msg}")
         return
     check_plan_is_sound(robot, plan, start, goal, max_acc, finer(plan))
     event(f"plan returned ({spec.n} joints)")
     c = plan.check
-    assert c.final_error <= FINAL_ERROR and c.final_rate <= FINAL_RATE, c
-    if c.final_error > 0.1 * FINAL_ERROR or c.final_rate > 0.1 * FINAL_RATE:
-        # near the threshold: the verdict must not be the check's own integration error
-        event("plan returned near the check's thresholds")
-        err, rate = accurate_end(plan)
-        note(f"accurate simulation {err:.3e} rad, {rate:.3e} rad/s; check {c}")
-        assert err <= 2 * FINAL_ERROR and rate <= 2 * FINAL_RATE
+    # Returned means exact: the check's defects, and a tight reference's, within the bar.
+    assert c.defect <= DEFECT_TOL and c.defect_rate <= DEFECT_RATE_TOL, c
+    ref_q, ref_v = reference_defects(plan)
+    note(f"tight reference defects {ref_q:.2e} rad, {ref_v:.2e} rad/s; check {c}")
+    assert ref_q <= DEFECT_TOL, (ref_q, c)
+    if c.final_error > FINAL_ERROR or c.final_rate > FINAL_RATE:
+        # an open-loop replay would miss the goal: the plan must say it is sensitive
+        event("plan returned, sensitive")
+        assert c.sensitive, c
 
 
 @settings(max_examples=25, deadline=None)
@@ -583,17 +584,16 @@ UNSTABLE_GOAL = (1.6396570322488255, 2.0670452526993746, 1.6403497589048923)
 UNSTABLE_GOOD_MID = (1.026808429319436, 1.8725927538862006)
 
 
-def test_regression_unstable_plan_is_not_returned() -> None:
+def test_regression_unstable_plan_is_returned_as_sensitive() -> None:
+    """An exact plan that an open-loop replay would miss is returned, and says so: the check
+    tells exactness (defects) apart from sensitivity (amplification)."""
     robot = UNSTABLE_ARM.load()
-    try:
-        plan = nonholo.plan(robot, UNSTABLE_START, UNSTABLE_GOAL)
-    except NoPlanError as exc:
-        assert "its own check" in str(exc) or "sign condition" in str(exc), exc
-        return
+    plan = nonholo.plan(robot, UNSTABLE_START, UNSTABLE_GOAL)
     c = plan.check
-    assert c.final_error <= FINAL_ERROR and c.final_rate <= FINAL_RATE, c
+    assert c.defect <= DEFECT_TOL and c.defect_rate <= DEFECT_RATE_TOL, c
     err, rate = accurate_end(plan)
-    assert err <= 2 * FINAL_ERROR and rate <= 2 * FINAL_RATE
+    if err > FINAL_ERROR or rate > FINAL_RATE:  # a replay misses: flagged
+        assert c.sensitive and c.final_error > FINAL_ERROR, (c, err, rate)
 
 
 def test_regression_unstable_problem_has_a_verified_plan() -> None:
@@ -626,7 +626,8 @@ def test_regression_unstable_problem_has_a_verified_plan() -> None:
 def test_regression_solvable_goal_is_not_refused() -> None:
     robot = UNSTABLE_ARM.load()
     plan = nonholo.plan(robot, UNSTABLE_START, UNSTABLE_GOAL)
-    assert plan.check.final_error <= FINAL_ERROR
+    assert plan.check.defect <= DEFECT_TOL
+    assert reference_defects(plan)[0] <= DEFECT_TOL
 
 
 #: A three-joint arm (passive joint in the middle) whose plan is sensitive to the torques'

@@ -363,7 +363,9 @@ def test_plan_in_the_thin_band_between_grid_postures_is_verified(arm) -> None:
         assert "fails its own check" in str(exc)
     else:
         assert p.durations.free > 100.0
-        assert p.check.final_error <= 1e-4 and p.check.final_rate <= 1e-3
+        c = p.check
+        assert c.defect <= 1e-6, c  # exact ...
+        assert c.final_error <= 1e-4 or c.sensitive, c  # ... and a replay lands, or it says
 
 
 # ----------------------------------------------------------------------------- output paths

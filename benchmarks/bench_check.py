@@ -93,7 +93,9 @@ def random_arms(count: int, seed: int = 7) -> None:
     rng = np.random.default_rng(seed)
     out = {"planned": 0, "sign condition": 0, "check": 0, "other": 0}
     worst, sensitive, times = 0.0, 0, []
-    for _ in range(count):
+    for i in range(count):
+        if i and i % 50 == 0:
+            print(f"  ... {i} arms", flush=True)
         n = int(rng.integers(3, 5))
         lengths = rng.uniform(0.1, 0.5, n)
         masses = rng.uniform(0.2, 3.0, n)

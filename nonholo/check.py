@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import time
 
 import numpy as np
 
@@ -35,7 +36,7 @@ from .errors import NoPlanError
 from .model import UnderactuatedRobot
 from .problem import Problem
 from .replay import simulate_open_loop
-from .results import Check, Plan, build_plan
+from .results import MAX_CHECK_SAMPLES, Check, Durations, Plan, build_plan
 from .search import Found
 
 log = logging.getLogger(__name__)
@@ -55,6 +56,8 @@ SENSITIVITY_STEPS = 4
 PERTURBATION = 1e-6
 #: Other postures tried, best first, when the plan found is not exact.
 CHECK_RETRIES = 6
+#: The most time (s) spent trying other postures after a failed check before refusing.
+CHECK_BUDGET = 5.0
 #: How far (rad) another posture must be from one whose plan failed its check to be tried.
 RETRY_APART = 0.05
 #: The default rate (Hz) of the sampled torques whose replay the check reports.
@@ -164,6 +167,101 @@ def verify(plan: Plan, rate: float = REPLAY_RATE) -> Check:
     )
 
 
+#: Limits are checked on the sampled motion at this many samples per second (at most
+#: MAX_CHECK_SAMPLES along the plan) and held to within this relative margin.
+LIMIT_RATE = 2000.0
+LIMIT_MARGIN = 1e-9
+
+
+def limit_excess(plan: Plan) -> tuple[float, str]:
+    """By how much the sampled motion exceeds its velocity, acceleration and torque limits,
+    as the factor the time-scaling must slow down by (velocities scale as κ, accelerations and
+    torques as κ²; 1 when within them), and which limit it is."""
+    r, cons = plan.robot, plan.constraints
+    T = plan.durations.total
+    smp = plan.sample_rate(min(LIMIT_RATE, MAX_CHECK_SAMPLES / max(T, 1e-12)))
+    worst, name = 1.0, ""
+    a = r.a
+    for what, value, limit, power, joints in (
+            ("velocity", np.abs(smp.dq), cons.velocity, 1.0, np.arange(r.n)),
+            ("acceleration", np.abs(smp.ddq[:, a]), cons.acceleration, 2.0, a),
+            ("torque", np.abs(smp.tau[:, a]), cons.torque, 2.0, a)):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(np.isfinite(limit), value / limit, 0.0).max(axis=0)
+        j = int(np.argmax(ratio))
+        factor = float(ratio[j]) ** (1.0 / power)
+        if factor > worst:
+            worst, name = factor, f"{what} of {r.joint_names[joints[j]]}"
+    return worst, name
+
+
+def held(plan: Plan, tries: int = 4) -> Plan:
+    """``plan`` slowed down until its sampled motion holds its limits (between the points the
+    search bounds them at, a limit may be passed by a little): both factors scaled alike keep
+    Eq. 11, so the plan stays exact. Refuses a plan no slowing brings within them."""
+    for _ in range(tries):
+        factor, name = limit_excess(plan)
+        if factor <= 1.0 + LIMIT_MARGIN:
+            return plan
+        f = factor * (1.0 + 1e-6)
+        log.info("the sampled motion passes the %s limit by %.3g %%: slowing down by %.6g",
+                 name, 100.0 * (factor - 1.0), f)
+        d = plan.durations
+        plan = dataclasses.replace(
+            plan, kappa_a=plan.kappa_a / f, kappa_b=plan.kappa_b / f,
+            passive_rate=plan.passive_rate / f,
+            durations=Durations(d.swing_a * f, d.free * f, d.swing_b * f))
+    factor, name = limit_excess(plan)
+    if factor > 1.0 + LIMIT_MARGIN:
+        raise NoPlanError(f"the plan passes its {name} limit by {100 * (factor - 1):.3g} % "
+                          "however it is slowed down (gravity alone exceeds it); try another "
+                          "goal or wider limits")
+    return plan
+
+
+def binding(plan: Plan, problem: Problem) -> dict[str, str]:
+    """What sets each phase's speed: the constraint whose bound the swing's factor reaches
+    (per joint for the per-joint limits), or "Eq. 11" for the swing whose factor follows from
+    the other's; the free rotation's rate is Swing A's."""
+    from .constraints import FreeRotation, JointLimit, Resolution
+
+    r, cons = plan.robot, plan.constraints
+    out: dict[str, str] = {}
+    for key, swing, path, kappa, which in (("swing_a", plan.swing_a, plan.path_a, plan.kappa_a,
+                                            "a"),
+                                           ("swing_b", plan.swing_b, plan.path_b, plan.kappa_b,
+                                            "b")):
+        sw = type(swing)(swing.start[None], swing.end[None], swing.profile)
+        table = Resolution.FINE.table(path)
+        best, name = np.inf, "Eq. 11"
+        for c in cons:
+            parts = [(c, c.name)]
+            if isinstance(c, JointLimit):
+                idx = r.a if c.limit.size == r.a.size else np.arange(r.n)
+                parts = [(type(c)(np.where(np.arange(c.limit.size) == k, c.limit, np.inf)),
+                          f"{c.name} of {r.joint_names[idx[k]]}"
+                          + (" (passive)" if idx[k] == r.p else ""))
+                         for k in range(c.limit.size) if np.isfinite(c.limit[k])]
+            for part, label in parts:
+                k = float(np.minimum(part.closed_kappa(r, sw.delta, sw.profile),
+                                     part.swing_kappa(r, sw, table, which) if part.reads_table(r)
+                                     else np.inf)[0])
+                if which == "a":
+                    rot = FreeRotation(plan.intermediate[None], np.array([plan.theta_pA]),
+                                       np.array([plan.path_a.dtheta[0, -1]]),
+                                       np.array([plan.theta_pB]), plan.wraps)
+                    k = min(k, float(part.free_rate_kappa(r, rot.rate_pA)[0]),
+                            float(part.free_kappa(r, rot, Resolution.FINE)[0]))
+                if k < best:
+                    best, name = k, label
+        out[key] = name if kappa >= (1 - 1e-6) * best else "Eq. 11"
+    for key, other, label in (("swing_a", "swing_b", "Swing B"), ("swing_b", "swing_a", "Swing A")):
+        if out[key] == "Eq. 11" and out[other] != "Eq. 11":
+            out[key] = f"Eq. 11, from {label}'s {out[other]}"
+    out["free"] = "the passive rate of Swing A's end"
+    return out
+
+
 def reference(plan: Plan) -> tuple[float, float]:
     """The tight reference: one DOP853 simulation of the whole plan's torques from rest at the
     start (rtol = atol = 1e-13, torques splined at 16 kHz). Where it ends: max |θ(T) − goal|
@@ -187,7 +285,7 @@ def reference_defects(plan: Plan, rtol: float = 1e-12) -> tuple[float, float]:
     ref = plan.sample(bounds)
     worst_q = worst_v = 0.0
     for k, (lo, hi) in enumerate(zip(bounds[:-1], bounds[1:])):
-        t = np.linspace(lo, hi, max(8, int(np.ceil((hi - lo) * 16000.0))) + 1)
+        t = np.linspace(lo, hi, min(max(8, int(np.ceil((hi - lo) * 16000.0))), 4000) + 1)
         inner = t.copy()
         inner[0], inner[-1] = lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo)
         spl = CubicSpline(t, plan.sample(inner).tau, axis=0)
@@ -224,10 +322,12 @@ def verified(plan: Plan, problem: Problem, found: Found, rate: float = REPLAY_RA
              first.defect)
     failed = [plan.intermediate]
     cands = np.atleast_2d(found.candidates)
+    began = time.perf_counter()
     if cands.size:
         conn, path_a, path_b = problem.evaluate(cands, table=True)
         for i in np.argsort(conn.total)[: 8 * CHECK_RETRIES]:
-            if len(failed) > CHECK_RETRIES or not np.isfinite(conn.total[i]):
+            if (len(failed) > CHECK_RETRIES or not np.isfinite(conn.total[i])
+                    or time.perf_counter() - began > CHECK_BUDGET):
                 break
             if min(np.linalg.norm(cands[i] - f) for f in failed) < RETRY_APART:
                 continue
@@ -248,6 +348,7 @@ def verified(plan: Plan, problem: Problem, found: Found, rate: float = REPLAY_RA
         f"the plan found fails its own check: re-simulated by forward dynamics from its own "
         f"states, a segment lands {first.defect:.2g} rad and {first.defect_rate:.2g} rad/s off "
         f"the plan (allowed {DEFECT_TOL:g} rad, {DEFECT_RATE_TOL:g} rad/s) in a motion of "
-        f"{d.total:.4g} s, and {len(failed) - 1} other postures failed too: the integrator is "
-        "too coarse for this motion; try more integrator steps (--steps) or another goal"
+        f"{d.total:.4g} s, and {len(failed) - 1} other postures failed too (tried in "
+        f"{time.perf_counter() - began:.2g} s): the integrator is too coarse for this motion; "
+        "try more integrator steps (--steps) or another goal"
     )

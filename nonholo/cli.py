@@ -59,6 +59,19 @@ class _Parser(argparse.ArgumentParser):
             r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infinity|nan)$", re.IGNORECASE
         )
 
+    #: Defaults of the options that take several values: they accept them together or
+    #: repeated (action "extend"), so their defaults are filled in after parsing, never
+    #: extended by what is given.
+    LIST_DEFAULTS = {"max_acc": [PAPER_MAX_ACC], "torque_limits": ["urdf"],
+                     "velocity_limits": ["urdf"]}
+
+    def parse_known_args(self, args: Any = None, namespace: Any = None) -> Any:
+        ns, extra = super().parse_known_args(args, namespace)
+        for name, default in self.LIST_DEFAULTS.items():
+            if hasattr(ns, name) and getattr(ns, name) is None:
+                setattr(ns, name, list(default))
+        return ns, extra
+
     def error(self, message: str) -> NoReturn:
         sys.stderr.write(f"{self.prog}: error: {message}\n")
         raise SystemExit(2)
@@ -75,6 +88,11 @@ def _robot_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--gravity", choices=("on", "off"), default="on",
                    help="keep the model's gravity (on, default) or switch it off; gravity must "
                         "exert no torque on the passive joint")
+    p.add_argument("--armature", nargs="+", action="extend", default=[],
+                   metavar="VALUE|JOINT=VALUE",
+                   help="rotor inertia reflected on the joints, kg m^2: one value for every "
+                        "joint or JOINT=VALUE (a URDF has none; example-robot-data's SRDFs "
+                        "give theirs, which this replaces where given)")
     p.add_argument("--lock", nargs="+", action="extend", default=[], metavar="JOINT=VALUE",
                    help="fix joints at angles (rad, or m), e.g. a gripper's fingers "
                         "(pinocchio.buildReducedModel); angles are then given for the others; "
@@ -82,18 +100,18 @@ def _robot_args(p: argparse.ArgumentParser) -> None:
 
 
 def _plan_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--start", type=float, nargs="+", required=True, metavar="A",
+    p.add_argument("--start", type=float, nargs="+", action="extend", required=True, metavar="A",
                    help="start joint angles, rad, one per joint in model order")
-    p.add_argument("--goal", type=float, nargs="+", required=True, metavar="A",
+    p.add_argument("--goal", type=float, nargs="+", action="extend", required=True, metavar="A",
                    help="goal joint angles, rad, one per joint in model order")
-    p.add_argument("--max-acc", type=float, nargs="+", default=[PAPER_MAX_ACC], metavar="X",
+    p.add_argument("--max-acc", type=float, nargs="+", action="extend", metavar="X",
                    help="peak |acceleration| of the active joints, rad/s^2: one value or one per "
                         "active joint (default 4*pi, the paper's)")
-    p.add_argument("--torque-limits", nargs="+", default=["urdf"], metavar="T",
+    p.add_argument("--torque-limits", nargs="+", action="extend", metavar="T",
                    help="peak |torque| of the active joints, N m: 'urdf' (default: the URDF "
                         "efforts; no limit where the URDF gives none or 0), 'none', or one "
                         "value / one per active joint")
-    p.add_argument("--velocity-limits", nargs="+", default=["urdf"], metavar="V",
+    p.add_argument("--velocity-limits", nargs="+", action="extend", metavar="V",
                    help="peak |velocity| of every joint, rad/s, passive joint included: 'urdf' "
                         "(default: the URDF velocities; no limit where none or 0), 'none', or "
                         "one value / one per joint")
@@ -108,6 +126,9 @@ def _plan_args(p: argparse.ArgumentParser) -> None:
                         "paper's exhaustive search, every candidate integrated in full (the "
                         "reference)")
     p.add_argument("--seed", type=int, default=0, help="seed of the Sobol search (n-DOF)")
+    p.add_argument("--candidates", type=int, default=256, metavar="N",
+                   help="size of the Sobol set of intermediate postures (several active "
+                        "joints; default 256)")
     p.add_argument("--profile", choices=("cycloid", "bangbang", "trapezoid"), default=None,
                    help="swing timing: cycloid (default, the paper's), bangbang (switch at "
                         "--sigma), trapezoid (trapezoidal acceleration, --sigma, --rho)")
@@ -115,7 +136,7 @@ def _plan_args(p: argparse.ArgumentParser) -> None:
                    help="switch point of the bang-bang / trapezoid profile, in (0, 1)")
     p.add_argument("--rho", type=float, default=0.5,
                    help="share of each acceleration phase the trapezoid's ramps take, (0, 1]")
-    p.add_argument("--jerk", type=float, nargs="+", default=None, metavar="J",
+    p.add_argument("--jerk", type=float, nargs="+", action="extend", default=None, metavar="J",
                    help="peak jerk of the active joints, rad/s^3 (default none)")
     p.add_argument("--optimize-profiles", action="store_true",
                    help="optimise each swing's profile parameters with the posture (bang-bang, "
@@ -217,14 +238,16 @@ def build_parser() -> argparse.ArgumentParser:
     mp = sub.add_parser("map", help="plan to every goal of a grid (the paper's Fig. 4): CSV "
                                     "and heat map")
     _robot_args(mp)
-    mp.add_argument("--start", type=float, nargs="+", required=True, metavar="A",
+    mp.add_argument("--start", type=float, nargs="+", action="extend", required=True,
+                    metavar="A",
                     help="start joint angles, rad")
-    mp.add_argument("--grid", nargs=2, required=True, metavar="JOINT=LO:HI:STEP",
+    mp.add_argument("--grid", nargs="+", action="extend", required=True,
+                    metavar="JOINT=LO:HI:STEP",
                     help="two axes: an active joint and the passive joint, rad, 'pi' allowed "
                          "(e.g. joint1=0:pi:pi/12 joint2=-pi:pi:pi/12)")
     mp.add_argument("--fix", nargs="+", action="extend", default=[], metavar="JOINT=VALUE",
                     help="angles of the other joints in the goals (default: as at the start)")
-    mp.add_argument("--max-acc", type=float, nargs="+", default=[PAPER_MAX_ACC], metavar="X",
+    mp.add_argument("--max-acc", type=float, nargs="+", action="extend", metavar="X",
                     help="peak |acceleration| of the active joints, rad/s^2 (default 4*pi)")
     mp.add_argument("--search-span", type=float, default=np.pi, metavar="RAD",
                     help="search theta_a0 +/- this (default pi, the paper's)")
@@ -276,7 +299,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="where to write the HTML replay of the example (default "
                         "nonholo-demo.html; 'none' for no replay)")
 
-    sub.add_parser("robots", help="list the robots we ship")
+    sub.add_parser("robots", help="list the arms that can be planned: ours and "
+                                   "example-robot-data's, with their joints and a passive joint")
     return parser
 
 
@@ -290,6 +314,28 @@ def _lock(items: list[str]) -> dict[str, float]:
             out[name] = float(value)
         except ValueError:
             raise InputError(f"--lock {item}: '{value}' is not a number") from None
+    return out
+
+
+def _armature(items: list[str]) -> float | dict[str, float] | None:
+    """--armature: one number for every joint, or JOINT=VALUE pairs."""
+    if not items:
+        return None
+    if len(items) == 1 and "=" not in items[0]:
+        try:
+            return float(items[0])
+        except ValueError:
+            raise InputError(f"--armature takes a number or JOINT=VALUE, got '{items[0]}'"
+                             ) from None
+    out: dict[str, float] = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            raise InputError(f"--armature takes one number or JOINT=VALUE pairs, got '{item}'")
+        try:
+            out[name] = float(value)
+        except ValueError:
+            raise InputError(f"--armature {item}: '{value}' is not a number") from None
     return out
 
 
@@ -351,6 +397,13 @@ def _table(result: Plan, elapsed: float) -> str:
         f"  search                {result.search.method}: {result.search.candidates} candidates,"
         f" {result.search.feasible} met the sign condition; planned in {elapsed:.2f} s",
     ]
+    if result.binding is not None:
+        b = result.binding
+        lines.append(f"  set by                Swing A: {b['swing_a']}; Swing B: {b['swing_b']}")
+    from .planner import SLOW, slow_reason
+
+    if d.total > SLOW:
+        lines.append(f"  slow                  {slow_reason(result)}")
     if result.check is not None:
         c = result.check
         lines.append(f"  check                 exact: re-simulated by forward dynamics, segments "
@@ -374,13 +427,14 @@ def _load_and_plan(args: argparse.Namespace, *, verify: bool) -> tuple[Plan, flo
     torque = _limit_arg(args.torque_limits, "--torque-limits")
     velocity = _limit_arg(args.velocity_limits, "--velocity-limits")
     robot = load(args.robot, urdf=args.urdf, passive=args.passive, gravity=args.gravity == "on",
-                 lock=_lock(args.lock))
+                 lock=_lock(args.lock), armature=_armature(args.armature))
     t0 = time.perf_counter()
     result = plan(robot, args.start, args.goal, max_acc=args.max_acc, torque_limits=torque,
                   velocity_limits=velocity, integrator=_integrator(args),
                   profile=_profile(args), optimize_profiles=args.optimize_profiles,
                   max_jerk=args.jerk,
                   search_options=SearchOptions(mode=args.search, seed=args.seed,
+                                               candidates=args.candidates,
                                                min_free=args.min_free),
                   verify=verify, replay_rate=getattr(args, "rate", 1000.0))
     return result, time.perf_counter() - t0
@@ -476,10 +530,19 @@ def _cmd_map(args: argparse.Namespace) -> int:
         raise InputError(f"--workers must be at least 1, got {args.workers}")
     if not (args.search_step > 0 and args.search_span > 0):
         raise InputError("--search-span and --search-step must be positive")
+    if len(args.grid) != 2:
+        raise InputError(f"--grid takes two axes (an active joint and the passive joint), got "
+                         f"{len(args.grid)}: {' '.join(args.grid)}")
     axes = dict(parse_axis(a) for a in args.grid)
+    if len(axes) != 2:
+        raise InputError(f"--grid names joint '{next(iter(axes))}' twice: give two --grid axes, "
+                         "an active joint and the passive joint")
     lock = _lock(args.lock)
+    armature = _armature(args.armature)
     spec = RobotSpec(robot=args.robot, urdf=args.urdf, passive=args.passive,
-                     gravity=args.gravity == "on", lock=tuple(sorted(lock.items())))
+                     gravity=args.gravity == "on", lock=tuple(sorted(lock.items())),
+                     armature=tuple(sorted(armature.items())) if isinstance(armature, dict)
+                     else armature)
     spec.load()  # refuse a bad robot before starting workers
     options = SearchOptions(mode=args.search, span=args.search_span, step=args.search_step)
     fmap = feasibility_map(spec, args.start, axes, fixed=_lock(args.fix), workers=args.workers,
@@ -488,7 +551,10 @@ def _cmd_map(args: argparse.Namespace) -> int:
     fmap.write_csv(csv_path)
     found = [p for p in fmap.points if p.found]
     under = [p for p in found if p.total <= args.bound]
-    print(f"{len(fmap.points)} goals: {len(found)} planned, {len(under)} within "
+    cells = len(axes[fmap.axes[0]]) * len(axes[fmap.axes[1]])
+    left = (f" ({cells} grid points, {cells - len(fmap.points)} of them the start, left out)"
+            if cells > len(fmap.points) else "")
+    print(f"{len(fmap.points)} goals{left}: {len(found)} planned, {len(under)} within "
           f"{args.bound:g} s; wrote {csv_path}")
     if args.image:
         from . import plots
@@ -619,8 +685,20 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_robots(args: argparse.Namespace) -> int:
+    from .robots import load, plannable_arms
+
+    print("ours (urdf/ in the package):")
     for name in bundled_robots():
-        print(name)
+        arm = load(name)
+        print(f"  {name:<26} {arm.n} joints, passive {arm.passive_name}: "
+              f"{', '.join(arm.joint_names)}")
+    print("example-robot-data arms that can be planned (fixed base, one serial chain; "
+          "--gravity off unless the passive axis is vertical):")
+    for a in plannable_arms():
+        lock = f" --lock {' '.join(f'{j}=0' for j in a.lock)}" if a.lock else ""
+        note = f"  ({a.note})" if a.note else ""
+        print(f"  {a.name:<26} {len(a.joints)} joints, e.g. --passive {a.passive}{lock}{note}")
+        print(f"  {'':<26} joints: {', '.join(a.joints)}")
     return 0
 
 

@@ -42,6 +42,8 @@ class RobotSpec:
     passive: str | None = None
     gravity: bool = True
     lock: tuple[tuple[str, float], ...] = ()
+    #: kg m²: one value for every joint, or (joint, value) pairs.
+    armature: float | tuple[tuple[str, float], ...] | None = None
 
     def load(self) -> Any:
         return _load_cached(self)
@@ -49,8 +51,9 @@ class RobotSpec:
 
 @functools.lru_cache(maxsize=8)
 def _load_cached(spec: RobotSpec) -> Any:
+    armature = dict(spec.armature) if isinstance(spec.armature, tuple) else spec.armature
     return load(spec.robot, urdf=spec.urdf, passive=spec.passive, gravity=spec.gravity,
-                lock=dict(spec.lock))
+                lock=dict(spec.lock), armature=armature)
 
 
 @functools.lru_cache(maxsize=8)

@@ -9,13 +9,14 @@ against an independent simulation (:mod:`nonholo.check`).
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
 
-from .check import verified
+from .check import binding, held, verified
 from .constants import DEFAULT_STEPS, PAPER_MAX_ACC
 from .constraints import Constraint, make_constraints
 from .errors import InputError
@@ -146,4 +147,25 @@ def plan(
     found = search(problem, options, family, cycloid)
     result = build_plan(problem, found.mid, found.conn, found.path_a, found.path_b,
                         found.report, found.profiles)
+    result = held(result)
+    result = dataclasses.replace(result, binding=binding(result, problem))
+    if result.durations.total > SLOW:
+        log.warning("the plan takes %.4g s: %s", result.durations.total, slow_reason(result))
     return verified(result, problem, found, float(replay_rate)) if verify else result
+
+
+#: A plan longer than this (s) is said to be slow, with what slows it.
+SLOW = 60.0
+
+
+def slow_reason(plan: Plan) -> str:
+    """Which phase takes the time, and what sets its speed."""
+    d, b = plan.durations, plan.binding or {}
+    phase = max((("swing_a", d.swing_a), ("free", d.free), ("swing_b", d.swing_b)),
+                key=lambda kv: kv[1])[0]
+    label = {"swing_a": "Swing A", "free": "the free rotation", "swing_b": "Swing B"}[phase]
+    why = b.get(phase, "")
+    if phase == "free":
+        why = (f"the passive joint turns at {abs(plan.passive_rate):.3g} rad/s; Swing A is set "
+               f"by {b.get('swing_a', '?')}")
+    return f"{label} takes {getattr(d, phase):.4g} s, set by {why}"

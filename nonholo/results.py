@@ -141,6 +141,10 @@ class Plan:
     search: SearchReport
     wraps: bool = True
     check: Check | None = None
+    #: What sets each phase's speed: ``{"swing_a": ..., "free": ..., "swing_b": ...}``, e.g.
+    #: "acceleration of joint1", "velocity of elbow_joint (passive)", "Eq. 11" (the factor
+    #: follows from the other swing's).
+    binding: dict[str, str] | None = None
 
     @functools.cached_property
     def _splines(self) -> tuple[QuinticSpline, QuinticSpline]:
@@ -268,6 +272,8 @@ class Plan:
         }
         if self.check is not None:
             out["check"] = self.check.summary()
+        if self.binding is not None:
+            out["binding"] = dict(self.binding)
         return out
 
 

@@ -209,12 +209,19 @@ def lock_joints(model: pin.Model, lock: Mapping[str, float]) -> pin.Model:
     import pinocchio as pin
 
     ids, q_ref = lock_reference(model, lock)
+    # buildReducedModel looks a locked joint's frame up by name alone, and refuses when a
+    # link shares it (so100's "gripper"): rename such links' frames for the call.
+    model = pin.Model(model)
+    for frame in model.frames:
+        if frame.name in lock and frame.type != pin.FrameType.JOINT:
+            frame.name = f"{frame.name}_{str(frame.type).rsplit('.', 1)[-1].lower()}"
     return pin.buildReducedModel(model, ids, q_ref)
 
 
 def _build(
     info: UrdfInfo, passive: str | None, gravity: bool, name: str,
     package_dirs: tuple[str, ...], lock: Mapping[str, float] | None = None,
+    srdf: SrdfInfo | None = None, armature: Armature = None,
 ) -> UnderactuatedRobot:
     import pinocchio as pin
 
@@ -233,6 +240,10 @@ def _build(
                 f"Pinocchio cannot read {info.path}: "
                 + " ".join((said() + " " + str(exc) + " " + _diagnose(info.path)).split())
             ) from exc
+    if srdf is not None:
+        _apply_srdf(model, srdf)
+    if armature is not None:
+        _set_armature(model, armature)
     if lock:
         model = lock_joints(model, lock)
     live = {model.names[i] for i in range(1, model.njoints)}
@@ -248,50 +259,126 @@ def _build(
     )
 
 
+#: Rotor inertia as armature (kg m², reflected: rotor inertia × gear ratio²): one value for
+#: every joint, or joint name -> value.
+Armature = float | Mapping[str, float] | None
+
+
+def _set_armature(model: pin.Model, armature: float | Mapping[str, float]) -> None:
+    """Set ``model.armature`` (it enters M(θ) on the diagonal: CRBA, RNEA and ABA alike)."""
+    names = [model.names[i] for i in range(1, model.njoints)]
+    arm = np.array(model.armature, dtype=float)
+    items = (armature.items() if isinstance(armature, Mapping)
+             else [(n, armature) for n in names])
+    for name, value in items:
+        if name not in names:
+            raise InputError(f"armature: the model has no joint '{name}'; its joints are: "
+                             + ", ".join(names))
+        try:
+            value = float(value)
+        except (TypeError, ValueError):
+            raise InputError(f"armature of '{name}' must be a number (kg m²), got "
+                             f"{value!r}") from None
+        if not (np.isfinite(value) and value >= 0):
+            raise InputError(f"armature of '{name}' must be finite and >= 0 kg m², got {value}")
+        joint = model.joints[model.getJointId(name)]
+        arm[joint.idx_v:joint.idx_v + joint.nv] = value
+    model.armature = arm
+
+
 def load_urdf(
     path: str | Path, passive: str | None = None, *, gravity: bool = True,
-    lock: Mapping[str, float] | None = None,
+    lock: Mapping[str, float] | None = None, armature: Armature = None,
 ) -> UnderactuatedRobot:
-    """Load a URDF file with ``passive`` as its passive joint (default: the one with effort 0)."""
+    """Load a URDF file with ``passive`` as its passive joint (default: the one with effort 0).
+
+    ``armature`` (kg m²): the rotors' reflected inertia, one value for every joint or joint
+    name -> value (a URDF carries none; Pinocchio adds it to M(θ)'s diagonal).
+    """
     info = read_urdf(path)
-    return _build(info, passive, gravity, Path(path).stem, (str(Path(path).parent),), lock)
+    return _build(info, passive, gravity, Path(path).stem, (str(Path(path).parent),), lock,
+                  armature=armature)
 
 
-def example_robot_data_urdf(name: str) -> tuple[Path, tuple[str, ...]]:
-    """The URDF path and package folders of an example-robot-data robot, without loading it."""
+@dataclass(frozen=True)
+class SrdfInfo:
+    """An example-robot-data robot's SRDF and whether its loader reads rotor parameters."""
+
+    path: Path
+    rotor_parameters: bool
+
+
+def _apply_srdf(model: pin.Model, srdf: SrdfInfo) -> None:
+    """What example-robot-data's loader does with the SRDF to the dynamics: rotor inertias
+    and gear ratios (where it reads them), and armature = rotor inertia × gear ratio²."""
+    import pinocchio as pin
+
+    if srdf.rotor_parameters:
+        pin.loadRotorParameters(model, str(srdf.path), False)
+    model.armature = np.multiply(np.asarray(model.rotorInertia).flat,
+                                 np.square(np.asarray(model.rotorGearRatio).flat))
+
+
+@dataclass(frozen=True)
+class ErdRobot:
+    """Where an example-robot-data robot's files are, and what its loader adds."""
+
+    name: str
+    urdf: Path
+    package_dirs: tuple[str, ...]
+    srdf: SrdfInfo | None
+    free_flyer: bool
+
+
+def example_robot_data_robot(name: str) -> ErdRobot:
+    """The files of an example-robot-data robot and what its loader adds, without loading it."""
     from example_robot_data import robots_loader
 
     loader = robots_loader.ROBOTS[name]
     if not loader.urdf_filename:
         raise UnsupportedRobotError(f"example-robot-data robot '{name}' has no URDF (SDF only)")
-    if loader.free_flyer:
-        raise UnsupportedRobotError(
-            f"example-robot-data robot '{name}' has a floating base; the method needs a "
-            "fixed-base arm (e.g. ur5, panda, double_pendulum)"
-        )
     sub = str(Path(loader.path) / loader.urdf_subpath / loader.urdf_filename)
     model_path = loader.model_path or robots_loader.getModelPath(sub)
-    return Path(model_path) / sub, (str(Path(model_path).parent.parent),)
+    srdf = None
+    if loader.srdf_filename:
+        srdf = SrdfInfo(Path(model_path) / loader.path / loader.srdf_subpath / loader.srdf_filename,
+                        bool(loader.has_rotor_parameters))
+    return ErdRobot(name, Path(model_path) / sub, (str(Path(model_path).parent.parent),), srdf,
+                    bool(loader.free_flyer))
+
+
+def example_robot_data_urdf(name: str) -> tuple[Path, tuple[str, ...]]:
+    """The URDF path and package folders of an example-robot-data robot, without loading it."""
+    erd = example_robot_data_robot(name)
+    return erd.urdf, erd.package_dirs
 
 
 def load(
-    robot: str | None = None,
+    robot: str | Path | None = None,
     *,
     urdf: str | Path | None = None,
     passive: str | None = None,
     gravity: bool = True,
     lock: Mapping[str, float] | None = None,
+    armature: Armature = None,
 ) -> UnderactuatedRobot:
     """Load a robot by name (ours first, then example-robot-data) or from a URDF file.
 
+    An example-robot-data robot is planned on the model its loader builds: the URDF with the
+    SRDF's rotor inertias and gear ratios as armature. Its loader may add a free flyer; the
+    arm is then taken fixed at its base when its URDF is a serial chain (after ``lock``).
+
     Args:
-        robot: ``planar_2r`` (shipped) or an example-robot-data name such as ``ur5``.
+        robot: ``planar_2r`` (shipped), an example-robot-data name such as ``ur5``, or the
+            path of a URDF file (a name ending in ``.urdf``, or an existing file).
         urdf: Path of a URDF file, instead of ``robot``.
         passive: Name of the passive joint; by default the joint whose URDF
             ``<limit effort="0">`` marks it unactuated.
         gravity: Keep the model's gravity (default) or switch it off.
         lock: Joints to fix, name -> angle (rad, or m), with ``pinocchio.buildReducedModel``;
             e.g. a gripper's fingers.
+        armature: Rotor inertia reflected on the joints (kg m²): one value, or joint name ->
+            value; it replaces the loader's where given.
 
     Example:
         >>> import nonholo
@@ -299,18 +386,119 @@ def load(
     """
     if (robot is None) == (urdf is None):
         raise RobotLoadError("give exactly one of a robot name or a URDF path")
+    if robot is not None and (isinstance(robot, Path) or str(robot).lower().endswith(".urdf")
+                              or os.sep in str(robot) or Path(str(robot)).is_file()):
+        robot, urdf = None, robot  # a path, not a name
     if urdf is not None:
-        return load_urdf(urdf, passive, gravity=gravity, lock=lock)
+        return load_urdf(urdf, passive, gravity=gravity, lock=lock, armature=armature)
     assert robot is not None
+    robot = str(robot)
     ours = _bundled_dir() / f"{robot}.urdf"
     if ours.is_file():
         info = read_urdf(ours)
-        return _build(info, passive, gravity, robot, (str(ours.parent),), lock)
+        return _build(info, passive, gravity, robot, (str(ours.parent),), lock,
+                      armature=armature)
     names = _example_robot_data_names()
     if robot not in names:
         raise RobotLoadError(
-            f"unknown robot '{robot}': ours are {', '.join(bundled_robots())}; "
-            f"example-robot-data has e.g. ur5, panda, double_pendulum (all: {', '.join(names)})"
+            f"unknown robot '{robot}': ours are {', '.join(bundled_robots())}; 'nonholo "
+            "robots' lists the example-robot-data arms that can be planned (e.g. ur5, panda)"
         )
-    path, package_dirs = example_robot_data_urdf(robot)
-    return _build(read_urdf(path), passive, gravity, robot, package_dirs, lock)
+    erd = example_robot_data_robot(robot)
+    info = read_urdf(erd.urdf)
+    # Name the URDF actually loaded where the loader's name is another robot's (ur3: ur5).
+    label = robot if _same_robot(robot, erd.urdf) else f"{robot} ({erd.urdf.name})"
+    arm = _build(info, passive, gravity, label, erd.package_dirs, lock, srdf=erd.srdf,
+                 armature=armature)
+    if erd.free_flyer and not _serial(arm.model):
+        raise UnsupportedRobotError(
+            f"example-robot-data robot '{robot}' has a floating base and its joints are not "
+            "one serial chain (a legged robot or a humanoid); the method needs a fixed-base arm")
+    return arm
+
+
+def _same_robot(name: str, urdf: Path) -> bool:
+    """Does the URDF's file name name the robot (``ur5`` in ur5_robot.urdf)?"""
+    def key(text: str) -> str:
+        return "".join(ch for ch in text.lower() if ch.isalnum())
+    return key(name.split("_")[0]) in key(urdf.stem)
+
+
+def _serial(model: pin.Model) -> bool:
+    """Every joint's parent is the joint before it: one chain from the base."""
+    return all(int(model.parents[i]) == i - 1 for i in range(1, model.njoints))
+
+
+@dataclass(frozen=True)
+class ArmInfo:
+    """An arm that can be planned: its joints (after ``lock``), a passive joint the method
+    accepts (gravity off), and the locks it needs (grippers, mimic joints)."""
+
+    name: str
+    joints: tuple[str, ...]
+    passive: str
+    lock: tuple[str, ...]
+    note: str = ""
+
+
+def _usual_locks(info: UrdfInfo, root: ET.Element) -> tuple[tuple[str, ...], bool]:
+    """The joints to lock for a serial chain (mimic joints, then gripper fingers: movable leaf
+    joints beside another one), and whether the movable joints then form one chain."""
+    movable = {n for n, t in info.joint_types.items() if t != "fixed"}
+    parent_of = {j.get("name"): j.find("parent").get("link")  # type: ignore[union-attr]
+                 for j in root.findall("joint")}
+    child_of = {j.get("name"): j.find("child").get("link")  # type: ignore[union-attr]
+                for j in root.findall("joint")}
+    by_parent: dict[str, list[str]] = {}
+    for name, link in parent_of.items():
+        by_parent.setdefault(link, []).append(name)
+
+    def direct(link: str, live: set[str]) -> set[str]:
+        """The live joints next below a link (through fixed or locked joints)."""
+        out: set[str] = set()
+        for k in by_parent.get(link, []):
+            out |= {k} if k in live else direct(child_of[k], live)
+        return out
+
+    locks = sorted(j for j in movable if j in info.mimic)
+    live = movable - set(locks)
+    leaves = {j for j in live if not direct(child_of[j], live)}
+    for link in sorted({parent_of[j] for j in leaves}):
+        fingers = sorted(j for j in leaves if parent_of[j] == link)
+        if len(fingers) > 1 or (fingers and len(direct(link, live)) > 1):
+            locks += fingers
+    locks += [j for j in leaves if info.joint_types[j] == "prismatic"
+              or any(w in j.lower() for w in ("finger", "gripper"))]
+    live = movable - set(locks)
+    roots = live - set().union(*[direct(child_of[j], live) for j in live] or [set()])
+    serial = len(roots) == 1 and all(len(direct(child_of[j], live)) <= 1 for j in live)
+    return tuple(sorted(set(locks))), serial
+
+
+def plannable_arms() -> list[ArmInfo]:
+    """The example-robot-data robots that can be planned: a fixed-base serial chain of 1-DoF
+    joints (after the usual locks), with a passive joint the method accepts (gravity off:
+    the middle-most revolute joint that passes the checks of Sec. 2)."""
+    out = []
+    for name in _example_robot_data_names():
+        try:
+            erd = example_robot_data_robot(name)
+            info = read_urdf(erd.urdf)
+            root = ET.parse(erd.urdf).getroot()
+        except Exception:  # SDF only, a floating joint in the URDF, a missing file
+            continue
+        locks, serial = _usual_locks(info, root)
+        if not serial:
+            continue
+        chain = [n for n, t in info.joint_types.items() if t != "fixed" and n not in locks]
+        revolute = [n for n in chain[1:] if info.joint_types[n] in ("revolute", "continuous")]
+        mid = (len(chain) - 1) / 2.0
+        for passive in sorted(revolute, key=lambda n: abs(chain.index(n) - mid)):
+            try:
+                arm = load(name, passive=passive, gravity=False, lock={k: 0.0 for k in locks})
+            except Exception:  # integrable, no inertia beyond it, a lock out of its limits
+                continue
+            note = "the loader's free flyer dropped: fixed at its base" if erd.free_flyer else ""
+            out.append(ArmInfo(name, tuple(arm.joint_names), passive, locks, note))
+            break
+    return out

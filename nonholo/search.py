@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .connection import Connection, connect, take
-from .constants import TWO_PI
+from .constants import MAX_TOTAL, TWO_PI
 from .constraints import Resolution
 from .errors import InputError, NoPlanError
 from .integrate import RK4, PassivePath, not_a_knot
@@ -33,6 +33,9 @@ RANKING_STEPS_1D = 32
 RANKING_STEPS_ND = 16
 #: The search modes.
 MODES = ("fast", "grid")
+#: Where no Sobol candidate can be joined: the wider sets tried before refusing (count, seed
+#: offset).
+_WIDER = ((1024, 1), (1024, 2), (4096, 3))
 
 
 def _positive_angle(name: str, value: object) -> float:
@@ -425,12 +428,47 @@ def _optimise_profiles_at(problem: Problem, mid: np.ndarray, family: type,
 
 
 
-def _no_feasible(cands: np.ndarray, method: str) -> NoPlanError:
+def refusal_reasons(problem: Problem, cands: np.ndarray) -> dict[str, int]:
+    """Why each candidate posture cannot be joined, counted by reason (a candidate counts
+    once, for the first reason that rules it out)."""
+    e = problem.ends(cands, coarse=True, resolution=Resolution.COARSE)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        same_sign = e.rate_pA * e.rate_pB > 0
+        ratio = e.rate_pB / e.rate_pA
+        kb = np.minimum(e.kappa_b_max, e.kappa_a_max / ratio)
+        ka = ratio * kb
+        limited = ~(np.isfinite(ka) & np.isfinite(kb) & (ka > 0) & (kb > 0))
+        ahead = np.sign(e.rate_pA) * (e.theta_pB - e.theta_pA)
+    conn = problem.connect(e)
+    reasons = [
+        ("fail the sign condition (passive rates of opposite signs after Swing A and before "
+         "Swing B, Sec. 3.2)", ~same_sign),
+        ("take the passive joint outside its position limits in a swing", ~e.inside),
+        ("would turn the passive joint through its limits in the free rotation",
+         np.full(len(cands), not problem.wrap) & (ahead < -1e-12)),
+        ("allow no time-scaling within the limits (a torque limit that gravity alone "
+         "exceeds, or a bound of zero)", limited),
+        (f"would take over {MAX_TOTAL:g} s (passive rates of numerical zero)",
+         np.ones(len(cands), dtype=bool)),
+    ]
+    left = ~conn.ok
+    out: dict[str, int] = {}
+    for name, hit in reasons:
+        k = int((left & hit).sum())
+        if k:
+            out[name] = k
+        left &= ~hit
+    return out
+
+
+def _no_feasible(problem: Problem, cands: np.ndarray, method: str,
+                 tried: str = "") -> NoPlanError:
+    counts = refusal_reasons(problem, cands)
+    why = "; ".join(f"{k} {name}" for name, k in counts.items())
     return NoPlanError(
-        f"no intermediate posture among {len(cands)} ({method}) gives passive rates of the "
-        "same sign after Swing A and before Swing B (the sign condition of Sec. 3.2): "
-        "this goal cannot be reached with two swings from this start within the limits; "
-        "try another start or goal, wider limits, or a wider search"
+        f"no intermediate posture among {len(cands)} ({method}{tried}) can be joined to the "
+        f"goal with two swings within the limits: {why}; try another start or goal, wider "
+        "limits, or a wider search"
     )
 
 
@@ -485,7 +523,7 @@ def _search_exhaustive(problem: Problem, options: SearchOptions) -> Found:
     totals = problem.total(cands, resolution=Resolution.COARSE, cache=True)
     feasible = int(np.isfinite(totals).sum())
     if feasible == 0:
-        raise _no_feasible(cands, method)
+        raise _no_feasible(problem, cands, method)
     i = int(np.argmin(totals))
     best = cands[i]
     conn, path_a, path_b = problem.evaluate(best[None], table=True)
@@ -503,15 +541,28 @@ def _search_several(problem: Problem, options: SearchOptions, family: type | Non
     parameters ranked at the best posture and at the cycloid's own optimum ``cycloid``."""
     span, seed = options.span, options.seed
     steps = options.steps_for(problem.robot.a.size)
-    method = f"sobol {options.candidates} in ±{span:.4g} rad (seed {seed})"
+    ranked = f", ranked with RK4 {steps}" if problem.ranking is not None else ""
+    method = f"sobol {options.candidates} in ±{span:.4g} rad (seed {seed}){ranked}"
     cands = _sobol_candidates(problem, options.candidates, span, seed)
-    coarse = problem.ranking is not None
-    if coarse:
-        method += f", ranked with RK4 {steps}"
     totals = problem.total(cands, coarse=True, cache=True)
     feasible = int(np.isfinite(totals).sum())
+    tried = []
+    for count, s in _WIDER:
+        if feasible:
+            break
+        # No candidate: widen the search (more points, other scrambles) before refusing, so
+        # that no seed or candidate count a user might try does better.
+        count = max(count, options.candidates)
+        tried.append(f"{count} with seed {seed + s}")
+        log.info("no candidate of the Sobol set can be joined: trying %s", tried[-1])
+        cands = _sobol_candidates(problem, count, span, seed + s)
+        totals = problem.total(cands, coarse=True)
+        feasible = int(np.isfinite(totals).sum())
+        if feasible:
+            method = f"sobol {count} in ±{span:.4g} rad (seed {seed + s}){ranked}"
     if feasible == 0:
-        raise _no_feasible(cands, method)
+        raise _no_feasible(problem, cands, method,
+                           "; also tried " + ", ".join(tried) if tried else "")
     order = np.argsort(totals)
     k = order[: min(options.starts, feasible)]
     best, t_nd = _refine_nd(problem, cands[k], totals[k], 0.125 * span, seed=seed)

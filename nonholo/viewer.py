@@ -12,6 +12,7 @@ looking down on a planar arm.
 
 from __future__ import annotations
 
+import contextlib
 import io
 from dataclasses import dataclass
 from pathlib import Path
@@ -168,7 +169,12 @@ def show(plan: Plan, simulation: Simulation | None = None, *, rate: float = 30.0
         smp = plan.sample(times)
         q, phase = smp.q, smp.phase
 
-    vis = viewer if viewer is not None else meshcat.Visualizer()
+    if viewer is None:
+        # meshcat prints "You can open the visualizer by visiting ..."; whoever serves the
+        # replay says where (an offline HTML file needs no server at all).
+        with contextlib.redirect_stdout(io.StringIO()):
+            viewer = meshcat.Visualizer()
+    vis = viewer
     vis[ROOT].delete()
     viz = MeshcatVisualizer(robot.model, geom, geom)
     viz.initViewer(viewer=vis[ROOT])

@@ -304,17 +304,22 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _lock(items: list[str]) -> dict[str, float]:
+def _pairs(items: list[str], flag: str) -> dict[str, float]:
+    """JOINT=VALUE items (--lock, --fix, --armature) as a mapping."""
     out: dict[str, float] = {}
     for item in items:
         name, sep, value = item.partition("=")
         if not sep or not name:
-            raise InputError(f"--lock takes JOINT=VALUE, got '{item}'")
+            raise InputError(f"{flag} takes JOINT=VALUE, got '{item}'")
         try:
             out[name] = float(value)
         except ValueError:
-            raise InputError(f"--lock {item}: '{value}' is not a number") from None
+            raise InputError(f"{flag} {item}: '{value}' is not a number") from None
     return out
+
+
+def _lock(items: list[str]) -> dict[str, float]:
+    return _pairs(items, "--lock")
 
 
 def _armature(items: list[str]) -> float | dict[str, float] | None:
@@ -327,16 +332,7 @@ def _armature(items: list[str]) -> float | dict[str, float] | None:
         except ValueError:
             raise InputError(f"--armature takes a number or JOINT=VALUE, got '{items[0]}'"
                              ) from None
-    out: dict[str, float] = {}
-    for item in items:
-        name, sep, value = item.partition("=")
-        if not sep or not name:
-            raise InputError(f"--armature takes one number or JOINT=VALUE pairs, got '{item}'")
-        try:
-            out[name] = float(value)
-        except ValueError:
-            raise InputError(f"--armature {item}: '{value}' is not a number") from None
-    return out
+    return _pairs(items, "--armature")
 
 
 def _limit_arg(values: list[str], flag: str) -> Any:
@@ -545,7 +541,7 @@ def _cmd_map(args: argparse.Namespace) -> int:
                      else armature)
     spec.load()  # refuse a bad robot before starting workers
     options = SearchOptions(mode=args.search, span=args.search_span, step=args.search_step)
-    fmap = feasibility_map(spec, args.start, axes, fixed=_lock(args.fix), workers=args.workers,
+    fmap = feasibility_map(spec, args.start, axes, fixed=_pairs(args.fix, "--fix"), workers=args.workers,
                            progress=sys.stderr.isatty(), max_acc=args.max_acc,
                            search_options=options)
     fmap.write_csv(csv_path)

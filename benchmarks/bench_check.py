@@ -122,7 +122,7 @@ def random_arms(count: int, seed: int = 7) -> None:
     print(f"random planar arms, 3-4 joints ({count}, seed {seed}):")
     print(f"  planned {out['planned']}, refused by the sign condition {out['sign condition']}, "
           f"by the check {out['check']} ({100 * out['check'] / count:.1f} %), other "
-          f"{out['other']}; {sensitive} returned plans sensitive (amplification > 100)")
+          f"{out['other']}; {sensitive} returned plans sensitive (amplification > 1000)")
     print(f"  largest defect of a returned plan by the tight reference: {worst:.2e} rad "
           f"(bar 1e-6: {'met' if worst <= 1e-6 else 'MISSED'}); plan with check median "
           f"{statistics.median(times):.3f} s")

@@ -33,6 +33,7 @@ import numpy as np
 
 from .connection import take
 from .errors import NoPlanError
+from .integrate import RK4
 from .model import UnderactuatedRobot
 from .problem import Problem
 from .replay import simulate_open_loop
@@ -262,6 +263,13 @@ def binding(plan: Plan, problem: Problem) -> dict[str, str]:
     return out
 
 
+def finished(plan: Plan, problem: Problem) -> Plan:
+    """A plan built from the search, its limits held on the sampled motion (:func:`held`) and
+    what sets its speed said (:func:`binding`)."""
+    plan = held(plan)
+    return dataclasses.replace(plan, binding=binding(plan, problem))
+
+
 def reference(plan: Plan) -> tuple[float, float]:
     """The tight reference: one DOP853 simulation of the whole plan's torques from rest at the
     start (rtol = atol = 1e-13, torques splined at 16 kHz). Where it ends: max |θ(T) − goal|
@@ -317,6 +325,25 @@ def verified(plan: Plan, problem: Problem, found: Found, rate: float = REPLAY_RA
             log.info("the plan is exact but sensitive: it amplifies a start error %.3g-fold; "
                      "run it closed loop", first.amplification)
         return plan.with_check(first)
+    # Not exact: the integration was too coarse for this motion. The same posture integrated
+    # with more steps first, then the search's other postures.
+    if isinstance(problem.integrator, RK4):
+        for factor in (2, 4):
+            finer = dataclasses.replace(
+                problem, integrator=problem.integrator.with_steps(factor * problem.integrator.steps))
+            (e,) = finer.ends_many([(plan.intermediate[None], plan.swing_a.profile,
+                                     plan.swing_b.profile)], table=True)
+            conn = finer.connect(e)
+            if not conn.ok[0]:
+                continue
+            alt = finished(build_plan(finer, plan.intermediate, conn, e.path_a, e.path_b,
+                                      plan.search, (plan.swing_a.profile, plan.swing_b.profile)),
+                           finer)
+            check = verify(alt, rate)
+            if passes(check):
+                log.info("the plan is exact when integrated with RK4 at %d steps",
+                         finer.integrator.steps)
+                return alt.with_check(check)
     log.info("the plan at θ_am = %s is not exact (a segment re-simulated lands %.2g rad "
              "off); trying the search's other postures", np.round(plan.intermediate, 4).tolist(),
              first.defect)
@@ -334,8 +361,9 @@ def verified(plan: Plan, problem: Problem, found: Found, rate: float = REPLAY_RA
             report = dataclasses.replace(
                 plan.search, method=plan.search.method + "; the best plans failed their "
                 "check, the next passed", refined_total=float(conn.total[i]))
-            alt = build_plan(problem, cands[i], take(conn, int(i)),
-                             path_a.rows(slice(i, i + 1)), path_b.rows(slice(i, i + 1)), report)
+            alt = finished(build_plan(problem, cands[i], take(conn, int(i)),
+                                      path_a.rows(slice(i, i + 1)), path_b.rows(slice(i, i + 1)),
+                                      report), problem)
             check = verify(alt, rate)
             if passes(check):
                 log.info("the posture %s passes its check (%.4g s instead of %.4g s)",

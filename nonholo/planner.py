@@ -9,14 +9,13 @@ against an independent simulation (:mod:`nonholo.check`).
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
 
-from .check import binding, held, verified
+from .check import finished, verified
 from .constants import DEFAULT_STEPS, PAPER_MAX_ACC
 from .constraints import Constraint, make_constraints
 from .errors import InputError
@@ -147,8 +146,7 @@ def plan(
     found = search(problem, options, family, cycloid)
     result = build_plan(problem, found.mid, found.conn, found.path_a, found.path_b,
                         found.report, found.profiles)
-    result = held(result)
-    result = dataclasses.replace(result, binding=binding(result, problem))
+    result = finished(result, problem)
     if result.durations.total > SLOW:
         log.warning("the plan takes %.4g s: %s", result.durations.total, slow_reason(result))
     return verified(result, problem, found, float(replay_rate)) if verify else result

@@ -106,7 +106,12 @@ def main() -> None:
                 outcomes["planned"] += 1
                 line["planned"] += 1
                 smp = p.sample_rate(1000.0)
-                tau = max(abs(pin.rnea(ref, data, arm.configuration(q), dq, ddq)[arm.p])
+                # A loader that adds a free flyer: the base held still (zero base motion).
+                fq, fv = ref.nq - arm.model.nq, ref.nv - arm.n
+                base_q = pin.neutral(ref)[:fq]
+                tau = max(abs(pin.rnea(ref, data, np.concatenate([base_q, arm.configuration(q)]),
+                                       np.concatenate([np.zeros(fv), dq]),
+                                       np.concatenate([np.zeros(fv), ddq]))[fv + arm.p])
                           for q, dq, ddq in zip(smp.q, smp.dq, smp.ddq))
                 worst_tau = max(worst_tau, float(tau))
                 worst_limit = max(worst_limit, limit_excess(p)[0])

@@ -14,7 +14,7 @@ Quick start::
 The package is layered, and a module imports only modules below it:
 constants, errors → model, robots → profiles → swing → integrate → constraints → connection →
 problem → search → results → replay → check → planner → feedback → simulate → output,
-planfile, maps, plots, viewer → cli.
+planfile, mjcf, trajectory, maps, plots, viewer → cli.
 """
 
 import logging
@@ -52,8 +52,8 @@ _EXPORTS = {
 #: The package's modules (``nonholo.check`` and the like work without importing them first).
 _MODULES = frozenset({
     "check", "cli", "connection", "constants", "constraints", "errors", "feedback", "integrate",
-    "maps", "model", "output", "planfile", "planner", "plots", "problem", "profiles",
-    "replay", "results", "robots", "search", "simulate", "swing", "viewer"})
+    "maps", "mjcf", "model", "output", "planfile", "planner", "plots", "problem", "profiles",
+    "replay", "results", "robots", "search", "simulate", "swing", "trajectory", "viewer"})
 
 if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerly
     from .check import verify

@@ -299,6 +299,31 @@ def build_parser() -> argparse.ArgumentParser:
                    help="where to write the HTML replay of the example (default "
                         "nonholo-demo.html; 'none' for no replay)")
 
+    vf = sub.add_parser("verify", help="replay a plan file (or a simulated run) in an "
+                                       "independent engine and say where it ends")
+    vf.add_argument("file", metavar="PLAN.npz", help="written by 'plan --out' or 'simulate --out'")
+    _robot_args(vf)
+    vf.add_argument("--engine", choices=("mujoco", "pinocchio"), default="mujoco",
+                    help="mujoco (default; pip install 'nonholo[mujoco]') or pinocchio")
+    vf.add_argument("--closed-loop", action="store_true",
+                    help="add a servo on the active joints (PD on the file's angles and rates)")
+    vf.add_argument("--json", action="store_true", help="print one JSON object")
+
+    ex = sub.add_parser("export", help="the arm as an MJCF for MuJoCo (the plan as keyframes, "
+                                       "its torques as a control file) and the plan as a ROS 2 "
+                                       "JointTrajectory")
+    ex.add_argument("file", metavar="PLAN.npz", help="written by 'plan --out' or 'simulate --out'")
+    _robot_args(ex)
+    ex.add_argument("--mjcf", metavar="ARM.xml", help="the MJCF: motors on the active joints "
+                    "only, the passive joint free, the plan as keyframes")
+    ex.add_argument("--controls", metavar="CTRL.csv", help="the motors' torques against time")
+    ex.add_argument("--trajectory", metavar="TRAJ.yaml|TRAJ.json",
+                    help="a trajectory_msgs/JointTrajectory of the active joints")
+    ex.add_argument("--rate", type=float, default=None, metavar="HZ",
+                    help="points per second of --trajectory (default: the file's samples)")
+    ex.add_argument("--key-rate", type=float, default=30.0, metavar="HZ",
+                    help="keyframes per second of --mjcf (default 30)")
+
     sub.add_parser("robots", help="list the arms that can be planned: ours and "
                                    "example-robot-data's, with their joints and a passive joint")
     return parser
@@ -422,8 +447,7 @@ def _load_and_plan(args: argparse.Namespace, *, verify: bool) -> tuple[Plan, flo
 
     torque = _limit_arg(args.torque_limits, "--torque-limits")
     velocity = _limit_arg(args.velocity_limits, "--velocity-limits")
-    robot = load(args.robot, urdf=args.urdf, passive=args.passive, gravity=args.gravity == "on",
-                 lock=_lock(args.lock), armature=_armature(args.armature))
+    robot = _robot_of(args)
     t0 = time.perf_counter()
     result = plan(robot, args.start, args.goal, max_acc=args.max_acc, torque_limits=torque,
                   velocity_limits=velocity, integrator=_integrator(args),
@@ -680,6 +704,76 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _robot_of(args: argparse.Namespace) -> Any:
+    return load(args.robot, urdf=args.urdf, passive=args.passive, gravity=args.gravity == "on",
+                lock=_lock(args.lock), armature=_armature(args.armature))
+
+
+def _cmd_verify(args: argparse.Namespace) -> int:
+    from .mjcf import replay
+    from .planfile import load_motion
+
+    motion = load_motion(args.file)
+    robot = _robot_of(args)
+    r = replay(robot, motion, engine=args.engine, closed_loop=args.closed_loop)
+    if args.json:
+        print(json.dumps(r.summary()))
+        return 0
+    loop = "closed loop (servo on the active joints)" if r.closed_loop else "open loop"
+    print(f"{r.engine}, {loop}: {args.file} on {robot.name} ends {r.final_error:.3e} rad from "
+          f"where the file ends (passive {r.final_passive_error:+.3e} rad), turning at "
+          f"{r.final_rate:.3e} rad/s")
+    if r.damping or r.friction:
+        print(f"  the URDF's joint damping {r.damping or 'none'} and friction "
+              f"{r.friction or 'none'} were kept")
+    if r.passive_damping or r.passive_friction:
+        print(f"  warning: the passive joint '{robot.passive_name}' has damping "
+              f"{r.passive_damping:g} N m s/rad and friction {r.passive_friction:g} N m in the "
+              "URDF; the method assumes none, so the plan cannot land open loop")
+    if r.dropped:
+        print(f"  {len(r.dropped)} mesh files MuJoCo cannot read were dropped (geometry only)")
+    return 0
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from .planfile import load_motion
+
+    if not (args.mjcf or args.controls or args.trajectory):
+        raise InputError("export needs at least one of --mjcf, --controls, --trajectory")
+    if args.mjcf:
+        check_output_path(args.mjcf, (".xml",), "MJCF file")
+    if args.controls:
+        check_output_path(args.controls, (".csv",), "control file")
+    if args.trajectory:
+        from .trajectory import SUFFIXES
+
+        check_output_path(args.trajectory, SUFFIXES, "trajectory file")
+    if not (np.isfinite(args.key_rate) and args.key_rate > 0):
+        raise InputError(f"--key-rate must be positive, got {args.key_rate}")
+    motion = load_motion(args.file)
+    robot = _robot_of(args)
+    if args.mjcf:
+        from .mjcf import export_mjcf
+
+        _, dropped = export_mjcf(robot, args.mjcf, motion, args.key_rate)
+        note = f" ({len(dropped)} mesh files MuJoCo cannot read dropped)" if dropped else ""
+        print(f"wrote {args.mjcf}: motors on {', '.join(robot.active_names)}; "
+              f"{robot.passive_name} free; the plan as keyframes at {args.key_rate:g} Hz{note}")
+    if args.controls:
+        from .mjcf import write_controls
+
+        write_controls(robot, motion, args.controls)
+        print(f"wrote {args.controls}: the motors' torques at the file's samples")
+    if args.trajectory:
+        from .trajectory import joint_trajectory, write_trajectory
+
+        msg = joint_trajectory(motion, robot.passive_name, args.rate)
+        write_trajectory(msg, args.trajectory)
+        print(f"wrote {args.trajectory}: trajectory_msgs/JointTrajectory of "
+              f"{len(msg['joint_names'])} joints, {len(msg['points'])} points")
+    return 0
+
+
 def _cmd_robots(args: argparse.Namespace) -> int:
     from .robots import load, plannable_arms
 
@@ -710,7 +804,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         pkg.setLevel(logging.INFO)
     handlers: dict[str, Any] = {
         "plan": _cmd_plan, "simulate": _cmd_simulate, "plot": _cmd_plot, "map": _cmd_map,
-        "play": _cmd_play, "demo": _cmd_demo, "robots": _cmd_robots,
+        "play": _cmd_play, "demo": _cmd_demo, "robots": _cmd_robots, "verify": _cmd_verify,
+        "export": _cmd_export,
     }
     try:
         return int(handlers[args.command](args))

@@ -115,3 +115,34 @@ class PlanFile:
         samples = Samples(**{k: data[k] for k in _SAMPLES})
         return cls(joints=[str(j) for j in data["joints"]], passive=int(data["passive"]),
                    samples=samples, **{k: data[k] for k in _TABLES})
+
+
+@dataclass(frozen=True)
+class Motion:
+    """A sampled motion with its joint names: what a replay needs of a plan file or of a
+    simulated run (``nonholo simulate --out FILE.npz``)."""
+
+    joints: list[str]
+    samples: Samples
+
+
+def load_motion(path: str | Path) -> PlanFile | Motion:
+    """A plan file, or the samples (t, q, dq, ddq, tau) of any .npz nonholo wrote."""
+    try:
+        return PlanFile.load(path)
+    except InputError:
+        pass
+    path = Path(path)
+    try:
+        with np.load(path) as z:
+            data = {k: z[k] for k in z.files}
+    except Exception as exc:
+        raise InputError(f"{path} is not a .npz file written by nonholo ({exc})") from None
+    missing = [k for k in ("joints", "t", "q", "dq", "ddq", "tau") if k not in data]
+    if missing:
+        raise InputError(f"{path} lacks {', '.join(missing)}: write it with 'nonholo plan "
+                         "--out FILE.npz' or 'nonholo simulate --out FILE.npz'")
+    phase = data.get("phase", np.zeros(data["t"].size, dtype=int))
+    return Motion([str(j) for j in data["joints"]],
+                  Samples(t=data["t"], q=data["q"], dq=data["dq"], ddq=data["ddq"],
+                          tau=data["tau"], phase=phase))

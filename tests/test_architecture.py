@@ -34,7 +34,7 @@ PACKAGE_DIR = Path(nonholo.__file__).resolve().parent
 LAYERS = [
     "constants", "errors", "model", "robots", "profiles", "swing", "integrate", "constraints",
     "connection", "problem", "search", "results", "replay", "check", "planner", "feedback",
-    "simulate", "output", "planfile", "maps", "plots", "viewer", "cli",
+    "simulate", "output", "planfile", "mjcf", "trajectory", "maps", "plots", "viewer", "cli",
 ]
 RANK = {name: i for i, name in enumerate(LAYERS)}
 #: Sub-packages of nonholo that hold data, not Python modules (``importlib.resources``).

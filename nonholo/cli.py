@@ -12,6 +12,9 @@
     nonholo play (the plan's arguments) [--simulate feedback|feedforward] [--speed S] [--rate FPS]
                  [--html FILE.html] [--open]
     nonholo demo [--json] [--html FILE.html|none]
+    nonholo verify PLAN.npz (--urdf FILE | --robot NAME) [--engine mujoco|pinocchio] [--closed-loop]
+    nonholo export PLAN.npz (--urdf FILE | --robot NAME) [--mjcf ARM.xml] [--controls CTRL.csv]
+                 [--trajectory TRAJ.yaml|TRAJ.json] [--rate HZ] [--key-rate HZ]
     nonholo robots
 
 Bad input gives one line on stderr naming the problem, and exit code 2 — never a traceback.
@@ -456,7 +459,8 @@ def _load_and_plan(args: argparse.Namespace, *, verify: bool) -> tuple[Plan, flo
                   search_options=SearchOptions(mode=args.search, seed=args.seed,
                                                candidates=args.candidates,
                                                min_free=args.min_free),
-                  verify=verify, replay_rate=getattr(args, "rate", 1000.0))
+                  verify=verify,
+                  replay_rate=args.rate if args.command in ("plan", "simulate") else 1000.0)
     return result, time.perf_counter() - t0
 
 

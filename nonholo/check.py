@@ -185,14 +185,29 @@ def limit_excess(plan: Plan) -> tuple[float, str]:
     a = r.a
     for what, value, limit, power, joints in (
             ("velocity", np.abs(smp.dq), cons.velocity, 1.0, np.arange(r.n)),
-            ("acceleration", np.abs(smp.ddq[:, a]), cons.acceleration, 2.0, a),
-            ("torque", np.abs(smp.tau[:, a]), cons.torque, 2.0, a)):
+            ("acceleration", np.abs(smp.ddq[:, a]), cons.acceleration, 2.0, a)):
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(np.isfinite(limit), value / limit, 0.0).max(axis=0)
         j = int(np.argmax(ratio))
         factor = float(ratio[j]) ** (1.0 / power)
         if factor > worst:
             worst, name = factor, f"{what} of {r.joint_names[joints[j]]}"
+    # Torques are τ = κ² T + G: where one passes its limit, slowing by f (T/f² + G) holds it
+    # once f² >= |T| / (τ_max − |G|); gravity alone beyond the limit: no f does.
+    limit = cons.torque
+    if np.isfinite(limit).any():
+        tau = smp.tau[:, a]
+        G = (r.rnea(smp.q, np.zeros_like(smp.q), np.zeros_like(smp.q))[:, a] if r.gravity
+             else np.zeros_like(tau))
+        over = np.abs(tau) > limit
+        with np.errstate(divide="ignore", invalid="ignore"):
+            need = np.where(over, np.abs(tau - G) / (limit - np.abs(G)), 0.0)
+        need = np.where(over & (np.abs(G) >= limit), np.inf, need)
+        if over.any():
+            k, j = np.unravel_index(int(np.argmax(need)), need.shape)
+            factor = float(np.sqrt(need[k, j]))
+            if factor > worst:
+                worst, name = factor, f"torque of {r.joint_names[a[j]]}"
     return worst, name
 
 
@@ -214,9 +229,8 @@ def held(plan: Plan, tries: int = 4) -> Plan:
             durations=Durations(d.swing_a * f, d.free * f, d.swing_b * f))
     factor, name = limit_excess(plan)
     if factor > 1.0 + LIMIT_MARGIN:
-        raise NoPlanError(f"the plan passes its {name} limit by {100 * (factor - 1):.3g} % "
-                          "however it is slowed down (gravity alone exceeds it); try another "
-                          "goal or wider limits")
+        raise NoPlanError(f"the plan passes its {name} limit however it is slowed down "
+                          "(gravity alone exceeds it); try another goal or wider limits")
     return plan
 
 

@@ -179,12 +179,16 @@ def parse_axis(text: str) -> tuple[str, np.ndarray]:
         raise InputError(f"--grid takes JOINT=LO:HI:STEP, got '{text}'")
     try:
         lo, hi, step = (_number(p) for p in parts)
-    except (ValueError, SyntaxError):
+    except (ValueError, SyntaxError, ZeroDivisionError, OverflowError):
         raise InputError(f"--grid {text}: LO, HI and STEP must be numbers (pi allowed, e.g. "
                          "-pi:pi:pi/12)") from None
-    if not (np.isfinite(lo) and np.isfinite(hi) and step > 0 and hi >= lo):
+    if not (np.isfinite(lo) and np.isfinite(hi) and np.isfinite(step) and step > 0
+            and hi >= lo):
         raise InputError(f"--grid {text}: need LO <= HI and STEP > 0")
     n = int(np.floor((hi - lo) / step + 1e-9)) + 1
+    if n > MAX_AXIS:
+        raise InputError(f"--grid {text}: {n} values on one axis; at most {MAX_AXIS}, take a "
+                         "larger STEP")
     return name, lo + step * np.arange(n)
 
 
@@ -464,9 +468,21 @@ def _load_and_plan(args: argparse.Namespace, *, verify: bool) -> tuple[Plan, flo
     return result, time.perf_counter() - t0
 
 
-def _check_rate(rate: float) -> None:
-    if not (np.isfinite(rate) and rate > 0):
-        raise InputError(f"--rate must be a positive number of samples per second, got {rate}")
+#: The most values of a map's axis, and the most samples a file of a motion may hold.
+MAX_AXIS = 10_000
+MAX_FILE_SAMPLES = 20_000_000
+
+
+def _check_rate(rate: float, flag: str = "--rate") -> None:
+    if not (np.isfinite(rate) and 0 < rate <= 1e7):
+        raise InputError(f"{flag} must be a number of samples per second in (0, 1e7], got {rate}")
+
+
+def _check_samples(total: float, rate: float, flag: str = "--rate") -> None:
+    """Refuse a file that would hold more samples than :data:`MAX_FILE_SAMPLES`."""
+    if total * rate > MAX_FILE_SAMPLES:
+        raise InputError(f"{flag} {rate:g} over {total:.4g} s gives {total * rate:.3g} samples; "
+                         f"at most {MAX_FILE_SAMPLES:g}: take a lower rate")
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
@@ -476,6 +492,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     result, elapsed = _load_and_plan(args, verify=True)
     robot = result.robot
     if args.out:
+        _check_samples(result.durations.total, args.rate)
         if args.out.lower().endswith(".npz"):
             # the samples and the plan's own arrays (s-tables, κ, durations): `nonholo plot`
             from .planfile import PlanFile
@@ -523,7 +540,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
                    inertia_error=args.inertia_error, torque_noise=args.torque_noise,
                    encoder_resolution=args.encoder, period=args.period, seed=args.seed)
     if args.out:
-        write_samples(args.out, robot.joint_names, sim.arrays(args.rate))
+        _check_samples(float(sim.samples.t[-1]), args.rate)
+        passive = {"passive": np.asarray(robot.p)} if args.out.lower().endswith(".npz") else {}
+        write_samples(args.out, robot.joint_names, {**sim.arrays(args.rate), **passive})
     summary = {"controller": args.controller, "final_error": sim.final_error,
                "final_passive_error": sim.final_passive_error, "final_rate": sim.final_rate,
                "rest_time": sim.rest_time, "kappa_b": sim.kappa_b,
@@ -547,6 +566,8 @@ def _cmd_map(args: argparse.Namespace) -> int:
     from .maps import RobotSpec, feasibility_map
     from .search import SearchOptions
 
+    if not (np.isfinite(args.bound) and args.bound > 0):
+        raise InputError(f"--bound must be a positive time in s, got {args.bound}")
     csv_path = check_output_path(args.csv, (".csv",), "--csv")
     if args.image:
         check_output_path(args.image, FIGURE_SUFFIXES, "--image")
@@ -752,10 +773,18 @@ def _cmd_export(args: argparse.Namespace) -> int:
         from .trajectory import SUFFIXES
 
         check_output_path(args.trajectory, SUFFIXES, "trajectory file")
-    if not (np.isfinite(args.key_rate) and args.key_rate > 0):
-        raise InputError(f"--key-rate must be positive, got {args.key_rate}")
+    _check_rate(args.key_rate, "--key-rate")
+    if args.rate is not None:
+        _check_rate(args.rate)
     motion = load_motion(args.file)
     robot = _robot_of(args)
+    from .mjcf import check_joints
+
+    check_joints(robot, motion)
+    T = float(motion.samples.t[-1])
+    _check_samples(T, args.key_rate, "--key-rate")
+    if args.rate is not None:
+        _check_samples(T, args.rate)
     if args.mjcf:
         from .mjcf import export_mjcf
 

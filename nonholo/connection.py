@@ -59,7 +59,7 @@ def connect(
     finite and positive; otherwise its times are inf. With ``wrap=False`` (a passive joint
     with position limits) the free rotation may not pass through 2π: the passive joint must
     already be heading from θ_pA towards θ_pB. ``min_free`` (s) is the shortest free
-    rotation allowed: a shorter one waits for the next passage through θ_pB (one more turn),
+    rotation allowed: a shorter one waits for a later passage through θ_pB (more turns),
     or, for a passive joint with limits, rules the candidate out. A margin there keeps a
     feedback controller from missing the passage when the arm arrives early (Sec. 4).
     """
@@ -85,7 +85,8 @@ def connect(
         if min_free > 0:
             short = free < min_free
             if wrap:
-                free = np.where(short, free + TWO_PI / np.abs(omega), free)
+                turn = TWO_PI / np.abs(omega)  # wait as many passages as it takes
+                free = np.where(short, free + np.ceil((min_free - free) / turn) * turn, free)
             else:
                 ok &= ~short
         turns = np.round((theta_pA + omega * free - theta_pB) / TWO_PI)

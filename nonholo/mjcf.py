@@ -118,7 +118,8 @@ def urdf_for_mujoco(robot: UnderactuatedRobot, *, geometry: bool = False) -> tup
     _fix_locked(root, robot)
     ext = ET.SubElement(root, "mujoco")
     ET.SubElement(ext, "compiler", {"discardvisual": "true", "fusestatic": "false",
-                                    "strippath": "false", "angle": "radian"})
+                                    "strippath": "false", "angle": "radian",
+                                    "inertiafromgeom": "false"})  # the URDF's inertias only
     return ET.tostring(root, encoding="unicode"), dropped
 
 
@@ -184,10 +185,16 @@ class Replay:
         return {k: getattr(self, k) for k in self.__dataclass_fields__}
 
 
-def _check_joints(robot: UnderactuatedRobot, file: PlanFile | Motion) -> None:
+def check_joints(robot: UnderactuatedRobot, file: PlanFile | Motion) -> None:
+    """Refuse a file of another robot: other joints, or another passive joint."""
     if list(file.joints) != list(robot.joint_names):
         raise InputError(f"the plan file's joints {list(file.joints)} are not the robot's "
                          f"{robot.joint_names}: give the robot (and --lock) it was planned for")
+    passive = getattr(file, "passive", None)
+    if passive is not None and int(passive) != robot.p:
+        raise InputError(f"the plan file's passive joint is '{file.joints[int(passive)]}', the "
+                         f"robot's '{robot.passive_name}': give --passive "
+                         f"{file.joints[int(passive)]}")
 
 
 def replay(robot: UnderactuatedRobot, file: PlanFile | Motion, *, engine: str = "mujoco",
@@ -197,7 +204,7 @@ def replay(robot: UnderactuatedRobot, file: PlanFile | Motion, *, engine: str = 
     active joints (PD on the file's angles and rates)."""
     if engine not in ("mujoco", "pinocchio"):
         raise InputError(f"unknown engine {engine!r}: use mujoco or pinocchio")
-    _check_joints(robot, file)
+    check_joints(robot, file)
     smp = file.samples
     r = robot
     a = r.a
@@ -301,7 +308,7 @@ def export_mjcf(robot: UnderactuatedRobot, path: str | Path, file: PlanFile | Mo
             attrs.update(ctrllimited="true", ctrlrange=f"{-float(effort[i])!r} {float(effort[i])!r}")
         ET.SubElement(actuator, "motor", attrs)
     if file is not None:
-        _check_joints(robot, file)
+        check_joints(robot, file)
         smp = file.samples
         keys = ET.SubElement(root, "keyframe")
         T = float(smp.t[-1])
@@ -327,7 +334,7 @@ def write_controls(robot: UnderactuatedRobot, file: PlanFile | Motion, path: str
     """The motors' torques of a plan file as a CSV control file: ``t`` (s) and one column per
     motor of :func:`export_mjcf` (``motor_<joint>``, N m), at the file's samples."""
     path = check_output_path(path, (".csv",), "control file")
-    _check_joints(robot, file)
+    check_joints(robot, file)
     smp = file.samples
     header = ",".join(["t"] + [f"motor_{robot.joint_names[i]}" for i in robot.a])
     table = np.column_stack([smp.t, smp.tau[:, robot.a]])

@@ -124,6 +124,7 @@ class Motion:
 
     joints: list[str]
     samples: Samples
+    passive: int | None = None  # the passive joint's index, where the file says
 
 
 def load_motion(path: str | Path) -> PlanFile | Motion:
@@ -143,6 +144,7 @@ def load_motion(path: str | Path) -> PlanFile | Motion:
         raise InputError(f"{path} lacks {', '.join(missing)}: write it with 'nonholo plan "
                          "--out FILE.npz' or 'nonholo simulate --out FILE.npz'")
     phase = data.get("phase", np.zeros(data["t"].size, dtype=int))
+    passive = int(data["passive"]) if "passive" in data else None
     return Motion([str(j) for j in data["joints"]],
                   Samples(t=data["t"], q=data["q"], dq=data["dq"], ddq=data["ddq"],
-                          tau=data["tau"], phase=phase))
+                          tau=data["tau"], phase=phase), passive)

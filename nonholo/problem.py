@@ -51,7 +51,7 @@ class SwingACache:
         keys: list[tuple[object, ...] | None] = []
         for j, k in zip(jobs, keep):
             sw = j.swing
-            keys.append((id(robot.model), float(np.asarray(j.theta_rest).flat[0]),
+            keys.append((robot, float(np.asarray(j.theta_rest).flat[0]),
                          sw.start.tobytes(), sw.end.tobytes(), repr(integrator), table,
                          repr(sw.profile)) if k and not j.backward else None)
         out: list[PassivePath | None] = []

@@ -209,13 +209,20 @@ def lock_joints(model: pin.Model, lock: Mapping[str, float]) -> pin.Model:
     import pinocchio as pin
 
     ids, q_ref = lock_reference(model, lock)
-    # buildReducedModel looks a locked joint's frame up by name alone, and refuses when a
-    # link shares it (so100's "gripper"): rename such links' frames for the call.
+    return pin.buildReducedModel(unambiguous(model, lock), ids, q_ref)
+
+
+def unambiguous(model: pin.Model, lock: Mapping[str, float]) -> pin.Model:
+    """A copy of ``model`` whose frames named like a locked joint but of another type (a
+    link, so100's "gripper") are renamed: ``buildReducedModel`` looks a locked joint's frame
+    up by name alone, and refuses a name two frames share."""
+    import pinocchio as pin
+
     model = pin.Model(model)
     for frame in model.frames:
         if frame.name in lock and frame.type != pin.FrameType.JOINT:
             frame.name = f"{frame.name}_{str(frame.type).rsplit('.', 1)[-1].lower()}"
-    return pin.buildReducedModel(model, ids, q_ref)
+    return model
 
 
 def _build(
@@ -387,8 +394,11 @@ def load(
     if (robot is None) == (urdf is None):
         raise RobotLoadError("give exactly one of a robot name or a URDF path")
     if robot is not None and (isinstance(robot, Path) or str(robot).lower().endswith(".urdf")
-                              or os.sep in str(robot) or Path(str(robot)).is_file()):
-        robot, urdf = None, robot  # a path, not a name
+                              or os.sep in str(robot)
+                              or (not (_bundled_dir() / f"{robot}.urdf").is_file()
+                                  and str(robot) not in _example_robot_data_names()
+                                  and Path(str(robot)).is_file())):
+        robot, urdf = None, robot  # a path, not a name (a robot's name wins over a file)
     if urdf is not None:
         return load_urdf(urdf, passive, gravity=gravity, lock=lock, armature=armature)
     assert robot is not None

@@ -89,8 +89,9 @@ class SearchOptions:
             _count(name, getattr(self, name))
         if self.ranking_steps is not None:
             _count("ranking_steps", self.ranking_steps)
-        if not (isinstance(self.seed, (int, np.integer)) and not isinstance(self.seed, bool)):
-            raise InputError(f"seed must be a whole number, got {self.seed!r}")
+        if not (isinstance(self.seed, (int, np.integer)) and not isinstance(self.seed, bool)
+                and self.seed >= 0):
+            raise InputError(f"seed must be a whole number >= 0, got {self.seed!r}")
         if not (isinstance(self.min_free, (int, float, np.floating))
                 and np.isfinite(self.min_free) and self.min_free >= 0):
             raise InputError(f"min_free must be a non-negative time in s, got {self.min_free!r}")
@@ -440,10 +441,18 @@ def refusal_reasons(problem: Problem, cands: np.ndarray) -> dict[str, int]:
         limited = ~(np.isfinite(ka) & np.isfinite(kb) & (ka > 0) & (kb > 0))
         ahead = np.sign(e.rate_pA) * (e.theta_pB - e.theta_pA)
     conn = problem.connect(e)
+    cons, r = problem.constraints, problem.robot
+    active_in = np.all((cands >= cons.lower[r.a]) & (cands <= cons.upper[r.a]), axis=1)
+    lo, hi = cons.lower[r.p], cons.upper[r.p]
+    passive_in = np.ones(len(cands), dtype=bool)
+    for path in (e.path_a, e.path_b):
+        passive_in &= (path.theta.min(axis=1) >= lo) & (path.theta.max(axis=1) <= hi)
     reasons = [
+        ("put an active joint outside its position limits", ~active_in),
         ("fail the sign condition (passive rates of opposite signs after Swing A and before "
          "Swing B, Sec. 3.2)", ~same_sign),
-        ("take the passive joint outside its position limits in a swing", ~e.inside),
+        ("take the passive joint outside its position limits in a swing", ~passive_in),
+        ("are ruled out by a constraint of yours (its swing_ok)", ~e.inside),
         ("would turn the passive joint through its limits in the free rotation",
          np.full(len(cands), not problem.wrap) & (ahead < -1e-12)),
         ("allow no time-scaling within the limits (a torque limit that gravity alone "

@@ -39,7 +39,7 @@ def visual_geometry(robot: UnderactuatedRobot) -> Any:
     """The robot's URDF visual geometry for its (possibly reduced) Pinocchio model."""
     import pinocchio as pin
 
-    from .robots import lock_reference
+    from .robots import lock_reference, unambiguous
 
     if robot.urdf_path is None:
         raise InputError(f"robot '{robot.name}' has no URDF to draw it from")
@@ -48,7 +48,7 @@ def visual_geometry(robot: UnderactuatedRobot) -> Any:
                                  package_dirs=list(robot.package_dirs))
     if robot.locked:
         ids, q_ref = lock_reference(full, robot.locked)
-        _, geom = pin.buildReducedModel(full, geom, ids, q_ref)
+        _, geom = pin.buildReducedModel(unambiguous(full, robot.locked), geom, ids, q_ref)
     return geom
 
 

@@ -139,3 +139,27 @@ def test_export_cli_writes_all_three(tmp_path: Path, capfd) -> None:
     code, _, err = run_cli(["export", str(plan_file), "--robot", "planar_3r", "--mjcf",
                             str(tmp_path / "b.xml")], capfd)
     assert code == 2 and "joints" in err  # another robot's file is refused by name
+
+
+def test_a_file_of_another_passive_joint_is_refused(tmp_path: Path, capfd) -> None:
+    plan_file = tmp_path / "p3.npz"
+    code, _, _ = run_cli(["plan", "--robot", "planar_3r", "--start", "0", "0", "0", "--goal",
+                          "0.6", "-0.4", "1.2", "--out", str(plan_file)], capfd)
+    assert code == 0
+    for cmd in (["verify", str(plan_file)], ["export", str(plan_file), "--trajectory",
+                                              str(tmp_path / "t.json")]):
+        code, _, err = run_cli([*cmd, "--robot", "planar_3r", "--passive", "joint2"], capfd)
+        assert code == 2 and "passive joint is 'joint3'" in err, err
+
+
+def test_geometry_for_display_adds_no_mass(tmp_path: Path) -> None:
+    """A link with collision geometry and no <inertial>: MuJoCo must not give it the mass of
+    its geometry (the URDF's inertias only), or the exported arm is another arm."""
+    body = two_link() + (
+        '  <joint name="tip_fix" type="fixed">\n    <parent link="l2"/>\n    <child link="tip"/>\n'
+        '    <origin xyz="0.3 0 0" rpy="0 0 0"/>\n  </joint>\n'
+        '  <link name="tip">\n    <collision>\n      <geometry><box size="0.1 0.1 0.1"/></geometry>'
+        '\n    </collision>\n  </link>\n')
+    arm = nonholo.load(urdf=write_urdf(tmp_path, "tipped", body), passive="j2")
+    eng = mujoco_model(arm, geometry=True)
+    assert float(eng.model.body_mass.sum()) == pytest.approx(2.0)

@@ -200,3 +200,34 @@ def test_robots_lists_the_arms_that_can_be_planned(capfd) -> None:
 def test_html_replays_do_not_advertise_a_server(tmp_path: Path, capfd) -> None:
     code, out, err = run_cli(["demo", "--html", str(tmp_path / "d.html")], capfd)
     assert code == 0 and "You can open the visualizer" not in out + err
+
+
+def test_a_file_named_like_a_robot_does_not_hijack_it(tmp_path: Path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "ur5").write_text("not a urdf")
+    assert nonholo.load("ur5", passive="elbow_joint", gravity=False).name == "ur5"
+
+
+def test_min_free_longer_than_a_turn_waits_as_many_turns(planar_2r) -> None:
+    p = nonholo.plan(planar_2r, [0, 0], [0.524, 1.571], verify=False,
+                     search_options=nonholo.SearchOptions(min_free=10.0))
+    assert p.durations.free >= 10.0 - 1e-9
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--seed", "-1"], "seed"),
+    (["--rate", "1e14", "--out", "{tmp}/x.npz"], "--rate"),
+])
+def test_more_bad_plan_inputs_are_one_line_refusals(argv, needle, tmp_path, capfd) -> None:
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    code, out, err = run_cli(["plan", "--robot", "planar_2r", "--start", "0", "0", "--goal",
+                              "0.5", "1", *argv], capfd)
+    assert code == 2 and needle in err and "Traceback" not in err and len(err.splitlines()) == 1
+
+
+@pytest.mark.parametrize("grid", ["joint1=0:1:1/0", "joint1=0:1e12:1e-9"])
+def test_bad_map_axes_are_one_line_refusals(grid, tmp_path, capfd) -> None:
+    code, _, err = run_cli(["map", "--robot", "planar_2r", "--start", "0", "0", "--grid", grid,
+                            "joint2=-1:1:1", "--csv", str(tmp_path / "m.csv"), "--workers", "1"],
+                           capfd)
+    assert code == 2 and "--grid" in err and len(err.splitlines()) == 1

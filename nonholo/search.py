@@ -13,6 +13,7 @@ and Swing B are separable, so every Swing A of a parameter grid is ranked agains
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from dataclasses import dataclass
 
@@ -555,23 +556,8 @@ def _search_several(problem: Problem, options: SearchOptions, family: type | Non
     cands = _sobol_candidates(problem, options.candidates, span, seed)
     totals = problem.total(cands, coarse=True, cache=True)
     feasible = int(np.isfinite(totals).sum())
-    tried = []
-    for count, s in _WIDER:
-        if feasible:
-            break
-        # No candidate: widen the search (more points, other scrambles) before refusing, so
-        # that no seed or candidate count a user might try does better.
-        count = max(count, options.candidates)
-        tried.append(f"{count} with seed {seed + s}")
-        log.info("no candidate of the Sobol set can be joined: trying %s", tried[-1])
-        cands = _sobol_candidates(problem, count, span, seed + s)
-        totals = problem.total(cands, coarse=True)
-        feasible = int(np.isfinite(totals).sum())
-        if feasible:
-            method = f"sobol {count} in ±{span:.4g} rad (seed {seed + s}){ranked}"
     if feasible == 0:
-        raise _no_feasible(problem, cands, method,
-                           "; also tried " + ", ".join(tried) if tried else "")
+        raise _no_feasible(problem, cands, method)
     order = np.argsort(totals)
     k = order[: min(options.starts, feasible)]
     best, t_nd = _refine_nd(problem, cands[k], totals[k], 0.125 * span, seed=seed)
@@ -629,6 +615,27 @@ def search(problem: Problem, options: SearchOptions, family: type | None = None,
                            problem.integrator, problem.profiles, None, problem.min_free,
                            problem.cache, problem.evaluations)
         return _search_exhaustive(fallback, options)
+    try:
+        return _several(problem, options, family, cycloid)
+    except NoPlanError as first:
+        # Before refusing, the whole search again on wider candidate sets (more points,
+        # other scrambles): a refusal must not be one another seed or count would beat.
+        tried = []
+        for count, s in _WIDER:
+            wider = dataclasses.replace(options, candidates=max(count, options.candidates),
+                                        seed=options.seed + s)
+            tried.append(f"{wider.candidates} candidates with seed {wider.seed}")
+            log.info("no plan from the Sobol set (%s); searching again with %s", first,
+                     tried[-1])
+            try:
+                return _several(problem, wider, family, cycloid)
+            except NoPlanError:
+                continue
+        raise NoPlanError(f"{first}; searched again with {', '.join(tried)}: no plan") from None
+
+
+def _several(problem: Problem, options: SearchOptions, family: type | None,
+             cycloid: Problem | None) -> Found:
     base = None
     if family is not None and cycloid is not None:
         base = _search_several(cycloid, options, None, None)

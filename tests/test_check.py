@@ -127,22 +127,25 @@ def test_cli_rate_must_be_positive(capfd) -> None:
      "import nonholo.cli\ntry:\n    nonholo.cli.main()\nexcept SystemExit:\n    pass",
      ("scipy", "pinocchio", "meshcat", "matplotlib", "yourdfpy")),
 ])
-def test_start_up_imports_only_what_is_used(code, absent) -> None:
+def test_start_up_imports_only_what_is_used(code, absent, tmp_path) -> None:
     """The heavy parts are imported where they are used: not by ``import nonholo``, not by
-    the planner's import, not by ``nonholo --help``."""
+    the planner's import, not by ``nonholo --help``. (Run outside the checkout, so that the
+    installed package is the one imported.)"""
     probe = code + ("\nimport sys\nprint('LOADED:', sorted(m for m in %r if m in sys.modules))"
                     % (absent,))
-    res = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
+    res = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                         cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip().splitlines()[-1] == "LOADED: []", res.stdout
 
 
-def test_a_planar_plan_through_the_cli_imports_no_scipy() -> None:
+def test_a_planar_plan_through_the_cli_imports_no_scipy(tmp_path) -> None:
     """Fig. 5 through the CLI, check included, needs neither scipy nor yourdfpy."""
     probe = ("import sys; sys.argv = ['nonholo', 'plan', '--robot', 'planar_2r', '--start', "
              "'0', '0', '--goal', '0.524', '1.571', '--json']\nimport nonholo.cli\n"
              "code = nonholo.cli.main()\n"
              "print(code, [m for m in ('scipy', 'yourdfpy', 'meshcat') if m in sys.modules])")
-    res = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
+    res = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                         cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip().splitlines()[-1] == "0 []", res.stdout

@@ -129,6 +129,8 @@ class Motion:
 
 def load_motion(path: str | Path) -> PlanFile | Motion:
     """A plan file, or the samples (t, q, dq, ddq, tau) of any .npz nonholo wrote."""
+    if not Path(path).is_file():
+        raise InputError(f"file not found: {path}")
     try:
         return PlanFile.load(path)
     except InputError:

@@ -18,15 +18,13 @@ print("SMALL GRID (12 goals x 4 cases)"); print(hdr)
 for name, pat in [("today's Sec. 4 feedback", "baseline.json"), ("identification only", "ident_all_0.0.json"),
                   ("identification, plans with min_free = 0.1 s", "ident_all_0.1.json"),
                   ("re-plan at t = 0 + identification", "ident2_0.0.json"),
-                  ("identification + Swing C (robust scoring)", "land_small_0.0_True_all_robust.json"),
-                  ("identification + Swing C tracked by Eq. 21", "land_small_0.0_True_all_track.json"),
                   ("identification + Swing C (time-based)", "land_small_0.0_True_all_plain.json"),
                   ("identification + Swing C, min_free = 0.1 s", "land_small_0.1_True_all_plain.json")]:
     print(row(name, load(pat)))
 print("\nBIG GRID (8 x 7 = 56 goals x 4 cases)"); print(hdr)
 for name, pat in [("today's Sec. 4 feedback", "base_feedback_big_*of3.json"),
                   ("identification + Swing C, min_free = 0.1 s", "land_big_0.1_True_*of3_plain.json"),
-                  ("  ... + re-timed Swing B profiles", "land_big_0.1_True_all_plainB.json"),
+                  ("  ... + re-timed Swing B profiles", "land_big_0.1_True_all_plainB_0_1.json"),
                   ("re-plan at t=0 (robust) + identification, no Swing C", "robust_big_*of4_0.json"),
                   ("re-plan at t=0 (robust) + identification + Swing C", "robust_big_*of4_1.json")]:
     print(row(name, load(pat)))

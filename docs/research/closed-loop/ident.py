@@ -81,6 +81,32 @@ def lam_of(robot):
     return ip[9] / np.hypot(ip[1], ip[2])
 
 
+def fit_signals(q, dq, tau, h, smooth=None):
+    """The rows the fit uses. ``smooth=None``: mid-interval values, q and dq averaged, ddq by
+    differences of dq, the held torque (exact sensors). ``smooth=(window, order)``: a
+    Savitzky-Golay fit of the measured angles gives q, dq, ddq, and the torques pass the same
+    smoothing filter (noisy or quantised sensors); every ``stride``-th row is kept."""
+    K = min(len(q), len(tau)) - 1
+    if smooth is None:
+        return (0.5 * (q[:K] + q[1:K + 1]), 0.5 * (dq[:K] + dq[1:K + 1]),
+                (dq[1:K + 1] - dq[:K]) / h, tau[:K])
+    from scipy.signal import savgol_filter
+    win, order = smooth[:2]
+    stride = smooth[2] if len(smooth) > 2 else 1
+    q, tau = q[:K + 1], tau[:K + 1]
+    win = min(win, (len(q) - 1) // 2 * 2 + 1)
+    qs = savgol_filter(q, win, order, deriv=0, axis=0)
+    dqs = savgol_filter(q, win, order, deriv=1, delta=h, axis=0)
+    ddqs = savgol_filter(q, win, order, deriv=2, delta=h, axis=0)
+    # the torque is held over [t_k, t_k + h): the rows are taken at the intervals' centres
+    # (states averaged), with the held torque, as for exact sensors
+    qs, dqs, ddqs = (0.5 * (x[:-1] + x[1:]) for x in (qs, dqs, ddqs))
+    ts = tau[:-1]
+    cut = win // 2
+    sl = slice(cut, len(q) - 1 - cut, stride)
+    return qs[sl], dqs[sl], ddqs[sl], ts[sl]
+
+
 class IdController(Controller):
     """Sec. 4 controller that identifies the model from Swing A and re-plans Swing B on it.
 
@@ -91,10 +117,11 @@ class IdController(Controller):
     """
 
     def __init__(self, plan, gains=None, *, ridge=1e-6, mode="all", steps=256, replan=None,
-                 min_gap=0.0, **kw):
+                 min_gap=0.0, smooth=None, **kw):
         super().__init__(plan, "feedback", gains)
         self.log_t, self.log_q, self.log_dq, self.log_tau = [], [], [], []
         self.ridge, self.mode, self.steps = ridge, mode, steps
+        self.smooth = smooth
         self.info = {}
         self.replan = replan  # optional hook (ctrl, t, theta, dtheta) -> None after ident
         self.min_gap = min_gap
@@ -112,12 +139,9 @@ class IdController(Controller):
     def _identify(self):
         q, dq = np.array(self.log_q), np.array(self.log_dq)
         tau = np.array(self.log_tau)
-        K = min(len(q), len(tau)) - 1
-        if len(self.log_t) > 1:
-            h = self.log_t[1] - self.log_t[0]
-        qm = 0.5 * (q[:K] + q[1:K + 1]); dqm = 0.5 * (dq[:K] + dq[1:K + 1])
-        ddq = (dq[1:K + 1] - dq[:K]) / h
-        return identify(self.plan.robot, qm, dqm, ddq, tau[:K], ridge=self.ridge, mode=self.mode)
+        h = self.log_t[1] - self.log_t[0]
+        qm, dqm, ddq, tm = fit_signals(q, dq, tau, h, self.smooth)
+        return identify(self.plan.robot, qm, dqm, ddq, tm, ridge=self.ridge, mode=self.mode)
 
     def _end_swing(self, t, theta, dtheta, t_end):
         if self.run is not None and self.run.name == "a" and "pi" not in self.info:

@@ -2,10 +2,10 @@
 import sys, json, time, numpy as np, nonholo
 from common import *
 from sim import run
-from ident import IdController, identify, params_of, lam_of, robot_with
+from ident import IdController, identify, params_of, lam_of, robot_with, fit_signals
 from nonholo.simulate import perturbed
 arm = nonholo.load("planar_2r", passive="joint2")
-noise = [(0.0, 0.0), (0.01, 0.0), (0.0, 2 * np.pi / 2**16), (0.05, 2 * np.pi / 2**14)]
+noise = [(0.0, 0.0), (0.01, 0.0), (0.05, 0.0), (0.0, 2 * np.pi / 2**16), (0.01, 2 * np.pi / 2**16)]
 t0 = time.time()
 res = {}
 goals = small_goals()[::2]
@@ -24,15 +24,18 @@ for g in goals:
             sim = run(plan, ctrl, mass_error=me, passive_error=pe, torque_noise=tn,
                       encoder_resolution=enc, max_time=1.0 / plan.kappa_a + 0.002, seed=1)
             q, dq, tau = map(np.array, (ctrl.log_q, ctrl.log_dq, ctrl.log_tau))
-            K = min(len(q), len(tau)) - 1; h = 1e-3
-            qm, dqm, ddq = 0.5 * (q[:K] + q[1:K + 1]), 0.5 * (dq[:K] + dq[1:K + 1]), (dq[1:K + 1] - dq[:K]) / h
-            for mode, ridge in (("all", 1e-6), ("all", 1e-3), ("passive", 1e-6)):
-                pi, pi0 = identify(arm, qm, dqm, ddq, tau[:K], ridge=ridge, mode=mode)
-                rob = robot_with(arm, pi)
+            h = 1e-3
+            for mode, ridge, smooth, pw in (("all", 1e-6, None, 1.0), ("passive", 1e-6, None, 1.0), ("all", 1e-6, None, 100.0), ("all", 1e-6, (81, 4), 1.0), ("all", 1e-6, (81, 4), 100.0)):
+                qm, dqm, ddq, tm = fit_signals(q, dq, tau, h, smooth)
+                pi, pi0 = identify(arm, qm, dqm, ddq, tm, ridge=ridge, mode=mode, passive_weight=pw)
+                key = (tn, round(enc, 6), mode, smooth, 'w_p=%g' % pw)
+                try:
+                    rob = robot_with(arm, pi)
+                except Exception as exc:
+                    res.setdefault(str(key), []).append([np.inf] * 5); continue
                 lam_e = lam_of(rob) / lam_of(true) - 1
                 be = base(rob) / np.where(np.abs(bt) > 1e-9, bt, 1) - 1
                 be[3] = base(rob)[3] - bt[3]  # MY2 is 0: absolute
-                key = (tn, enc, mode, ridge)
                 res.setdefault(str(key), []).append([abs(lam_e), *np.abs(be)])
 print("noise (torque N m, encoder rad) | fit | |lambda err| median max | ZZ1R rel | ZZ2 rel | MX2 rel | MY2 abs  (median over 24 runs)")
 for k, v in res.items():

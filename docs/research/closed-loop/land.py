@@ -63,7 +63,7 @@ class LandController(IdController):
         w = float(dtheta[r.p])
         th_end = float(theta[r.p] - w * (t - t_end))
         rate_b = float(p.path_b.dtheta[0, 0])
-        kbm = float(kappa_max(p.goal[r.a] - p.intermediate, self.max_acc).min())
+        kbm = float(kappa_max(p.goal[r.a] - p.intermediate, self.max_acc, p.swing_b.profile).min())
         wait = np.inf
         if w * rate_b > 0:
             gap = np.mod(np.sign(w) * (p.theta_pB - th_end), TWO_PI)
@@ -133,5 +133,5 @@ class LandController(IdController):
     def _start_b(self, t, rate, at_target=False):
         super()._start_b(t, rate, at_target)
         r, p = self.robot, self.plan
-        kbm = float(kappa_max(p.goal[r.a] - p.intermediate, self.max_acc).min())
+        kbm = float(kappa_max(p.goal[r.a] - p.intermediate, self.max_acc, p.swing_b.profile).min())
         self.kb_ratio.append(self.kappa_b / kbm)

@@ -8,6 +8,9 @@ from robust import robust_plan
 arm = nonholo.load("planar_2r", passive="joint2")
 which = sys.argv[1]; part = sys.argv[2] if len(sys.argv) > 2 and sys.argv[2] != "-" else None
 allow_c = not (len(sys.argv) > 3 and sys.argv[3] == "noC")
+tn = float(sys.argv[4]) if len(sys.argv) > 4 else 0.0
+enc = float(sys.argv[5]) if len(sys.argv) > 5 else 0.0
+smooth = (81, 4) if (tn or enc) else None
 goals = small_goals() if which == "small" else grid_goals(8, 7)
 if part:
     i, k = map(int, part.split("/")); goals = goals[i::k]
@@ -22,8 +25,8 @@ for g in goals:
             plan1, worst = nonholo.plan(arm, [0, pe], list(g), search_options=nonholo.SearchOptions(min_free=0.1)), np.nan
         else:
             plan1, worst, _ = out
-        ctrl = LandController(plan1, allow_c=allow_c)
-        sim = run(plan1, ctrl, mass_error=me, passive_error=0.0)
+        ctrl = LandController(plan1, allow_c=allow_c, smooth=smooth)
+        sim = run(plan1, ctrl, mass_error=me, passive_error=0.0, torque_noise=tn, encoder_resolution=enc, seed=3)
         m = metrics(plan0, sim)
         m.update(goal=g, mass=me, pe=pe, T1=plan1.durations.total, worst=worst, t_replan0=t_re0,
                  robust=out is not None, kb_ratio=max(ctrl.kb_ratio) if ctrl.kb_ratio else np.nan,
@@ -32,6 +35,6 @@ for g in goals:
         opt = ",".join(r["option"] for r in ctrl.replans)
         print(f"{g[0]:.2f} {g[1]:+.2f} m{me:+.2f} p{pe:+.2f} T0={m['T']:.2f} T1={m['T1']:.2f} worst={worst:.2f} [{opt}] kB/max={m['kb_ratio']:.2f} "
               f"err={m['err']:.2e} rate={m['rate_p']:.1e} late={m['late']:.2f} ok={m['ok']} t0plan={t_re0:.2f}", flush=True)
-summarize(rows, f"robust+ident+C {which} {part} allow_c={allow_c}")
-json.dump(rows, open(f"robust_{which}_{(part or 'all').replace('/', 'of')}_{int(allow_c)}.json", "w"), default=float)
+summarize(rows, f"robust+ident+C {which} {part} allow_c={allow_c} noise={tn} enc={enc}")
+json.dump(rows, open(f"robust_{which}_{(part or 'all').replace('/', 'of')}_{int(allow_c)}" + (f"_n{tn}_e{enc:.2g}" if (tn or enc) else "") + ".json", "w"), default=float)
 print("wall", time.time() - t0)

@@ -12,9 +12,9 @@ Quick start::
     run = nonholo.simulate(plan, "feedback", mass_error=0.05)    # Sec. 4 on a perturbed arm
 
 The package is layered, and a module imports only modules below it:
-constants, errors → model, robots → profiles → swing → integrate → constraints → connection →
-problem → search → results → replay → check → planner → feedback → simulate → output,
-planfile, mjcf, trajectory, maps, plots, viewer → cli.
+constants, errors → model, robots → identify → profiles → swing → integrate → constraints →
+connection → problem → search → results → replay → check → planner → feedback → simulate →
+output, planfile, mjcf, trajectory, maps, plots, viewer → cli.
 """
 
 import logging
@@ -35,11 +35,13 @@ _EXPORTS = {
         "GravityOnPassiveError", "InputError", "IntegrableConstraintError", "NonholoError",
         "NoPlanError", "NotRevoluteError", "PassiveJointError", "RobotLoadError",
         "UnsupportedRobotError")},
-    "Gains": "feedback",
+    **{name: "feedback" for name in ("Gains", "Landing", "LandingController", "Replan")},
+    **{name: "identify" for name in ("FitReport", "InertialFit", "robot_with_parameters")},
     "RK4": "integrate", "Adaptive": "integrate",
     "RobotSpec": "maps", "feasibility_map": "maps",
     "UnderactuatedRobot": "model",
-    "plan": "planner",
+    "plan": "planner", "replan": "planner",
+    "Uncertainty": "robust",
     "SwingACache": "problem",
     **{name: "profiles" for name in (
         "CYCLOID", "BangBang", "Cycloid", "Profile", "Trapezoid", "make_profile")},
@@ -51,9 +53,10 @@ _EXPORTS = {
 
 #: The package's modules (``nonholo.check`` and the like work without importing them first).
 _MODULES = frozenset({
-    "check", "cli", "connection", "constants", "constraints", "errors", "feedback", "integrate",
-    "maps", "mjcf", "model", "output", "planfile", "planner", "plots", "problem", "profiles",
-    "replay", "results", "robots", "search", "simulate", "swing", "trajectory", "viewer"})
+    "check", "cli", "connection", "constants", "constraints", "errors", "feedback", "identify",
+    "integrate", "maps", "mjcf", "model", "output", "planfile", "planner", "plots", "problem",
+    "profiles", "replay", "results", "robots", "robust", "search", "simulate", "swing",
+    "trajectory", "turning", "viewer"})
 
 if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerly
     from .check import verify
@@ -63,11 +66,13 @@ if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerl
     from .errors import (GravityOnPassiveError, InputError, IntegrableConstraintError,
                          NonholoError, NoPlanError, NotRevoluteError, PassiveJointError,
                          RobotLoadError, UnsupportedRobotError)
-    from .feedback import Gains
+    from .feedback import Gains, Landing, LandingController, Replan
+    from .identify import FitReport, InertialFit, robot_with_parameters
     from .integrate import RK4, Adaptive
     from .maps import RobotSpec, feasibility_map
     from .model import UnderactuatedRobot
-    from .planner import plan
+    from .planner import plan, replan
+    from .robust import Uncertainty
     from .problem import SwingACache
     from .profiles import CYCLOID, BangBang, Cycloid, Profile, Trapezoid, make_profile
     from .results import Check, Durations, Phase, Plan, Samples

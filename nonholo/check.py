@@ -219,6 +219,11 @@ def held(plan: Plan, tries: int = 4) -> Plan:
         factor, name = limit_excess(plan)
         if factor <= 1.0 + LIMIT_MARGIN:
             return plan
+        if plan.start_rate:
+            raise NoPlanError(
+                f"the sampled motion passes the {name} limit by {100.0 * (factor - 1.0):.3g} %, "
+                "and a plan from a turning passive joint cannot be slowed (its Swing A holds "
+                "for its κ_A alone)")
         f = factor * (1.0 + 1e-6)
         log.info("the sampled motion passes the %s limit by %.3g %%: slowing down by %.6g",
                  name, 100.0 * (factor - 1.0), f)
@@ -270,6 +275,10 @@ def binding(plan: Plan, problem: Problem) -> dict[str, str]:
                 if k < best:
                     best, name = k, label
         out[key] = name if kappa >= (1 - 1e-6) * best else "Eq. 11"
+    if plan.start_rate and out["swing_a"] == "Eq. 11":
+        # From a turning start κ_A is searched with the posture (its table holds for it
+        # alone), and κ_B follows from it by Eq. 11.
+        out["swing_a"] = "the search (from a turning start, κ_A is chosen with the posture)"
     for key, other, label in (("swing_a", "swing_b", "Swing B"), ("swing_b", "swing_a", "Swing A")):
         if out[key] == "Eq. 11" and out[other] != "Eq. 11":
             out[key] = f"Eq. 11, from {label}'s {out[other]}"

@@ -147,6 +147,13 @@ def _plan_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--min-free", type=float, default=0.0, metavar="S",
                    help="shortest free rotation, s (default 0); a margin such as 0.05 keeps "
                         "the feedback from missing the passage through theta_pB under errors")
+    p.add_argument("--start-rate", type=float, default=0.0, metavar="RAD/S",
+                   help="the passive joint's rate at the start, rad/s (default 0: at rest): "
+                        "plan from a free rotation's state, the active joints at rest")
+    p.add_argument("--robust", type=float, default=None, metavar="F",
+                   help="choose the posture for the worst case over every link's mass off by "
+                        "-F and +F (e.g. 0.1), as a closed loop that identifies the model "
+                        "will run it")
 
 
 def _number(text: str) -> float:
@@ -210,13 +217,17 @@ def build_parser() -> argparse.ArgumentParser:
                    help="samples per second of --out (default 1000); the check says where a "
                         "replay of the file's torques (linear between samples) ends")
 
-    sm = sub.add_parser("simulate", help="plan, then simulate the plan under the feedback of "
-                                         "Sec. 4 (or feed-forward) on a perturbed robot")
+    sm = sub.add_parser("simulate", help="plan, then simulate the plan closed loop (the landing "
+                                         "controller, Sec. 4 or feed-forward) on a perturbed "
+                                         "robot")
     _robot_args(sm)
     _plan_args(sm)
-    sm.add_argument("--controller", choices=("feedback", "feedforward"), default="feedback",
-                    help="Sec. 4 path tracking with switching and kappa_B re-scaling "
-                         "(default), or the plan replayed in time")
+    sm.add_argument("--controller", choices=("landing", "feedback", "feedforward"),
+                    default="landing",
+                    help="landing (default): re-plans from the measured state and identifies "
+                         "the model until the arm is at the goal at rest; feedback: Sec. 4 "
+                         "path tracking with switching and kappa_B re-scaling, as in the paper; "
+                         "feedforward: the plan replayed in time")
     sm.add_argument("--from", dest="start_phase", choices=("a", "b"), default="a",
                     help="start at the start (a, default) or at the start of Swing B (b: the "
                          "paper's Fig. 7 case)")
@@ -285,8 +296,10 @@ def build_parser() -> argparse.ArgumentParser:
                                      "write it as an offline HTML replay")
     _robot_args(pv)
     _plan_args(pv)
-    pv.add_argument("--simulate", choices=("feedback", "feedforward"), default=None,
-                    help="replay a simulation under this controller instead of the plan")
+    pv.add_argument("--simulate", choices=("landing", "feedback", "feedforward"), default=None,
+                    nargs="?", const="landing",
+                    help="replay a simulation under this controller (default landing) instead "
+                         "of the plan")
     pv.add_argument("--passive-error", type=float, default=0.0, metavar="RAD",
                     help="with --simulate: passive angle error at the start, rad")
     pv.add_argument("--mass-error", type=float, default=0.0, metavar="F",
@@ -455,6 +468,14 @@ def _load_and_plan(args: argparse.Namespace, *, verify: bool) -> tuple[Plan, flo
     torque = _limit_arg(args.torque_limits, "--torque-limits")
     velocity = _limit_arg(args.velocity_limits, "--velocity-limits")
     robot = _robot_of(args)
+    uncertainty = None
+    if args.robust is not None:
+        from .robust import Uncertainty
+
+        if not (np.isfinite(args.robust) and 0 < args.robust < 1):
+            raise InputError(f"--robust takes a mass error F in (0, 1), e.g. 0.1, got "
+                             f"{args.robust}")
+        uncertainty = Uncertainty(mass=(-args.robust, args.robust))
     t0 = time.perf_counter()
     result = plan(robot, args.start, args.goal, max_acc=args.max_acc, torque_limits=torque,
                   velocity_limits=velocity, integrator=_integrator(args),
@@ -463,7 +484,7 @@ def _load_and_plan(args: argparse.Namespace, *, verify: bool) -> tuple[Plan, flo
                   search_options=SearchOptions(mode=args.search, seed=args.seed,
                                                candidates=args.candidates,
                                                min_free=args.min_free),
-                  verify=verify,
+                  verify=verify, start_rate=args.start_rate, uncertainty=uncertainty,
                   replay_rate=args.rate if args.command in ("plan", "simulate") else 1000.0)
     return result, time.perf_counter() - t0
 
@@ -545,21 +566,41 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         write_samples(args.out, robot.joint_names, {**sim.arrays(args.rate), **passive})
     summary = {"controller": args.controller, "final_error": sim.final_error,
                "final_passive_error": sim.final_passive_error, "final_rate": sim.final_rate,
-               "rest_time": sim.rest_time, "kappa_b": sim.kappa_b,
+               "rest_time": sim.rest_time, "finished_at": sim.finished_at,
+               "kappa_b": sim.kappa_b,
                "planned_kappa_b": result.kappa_b, "planned_total": result.durations.total,
-               "laws": {LAW_NAMES[k]: int((sim.law == k).sum()) for k in LAW_NAMES}}
+               "laws": {LAW_NAMES[k]: int((sim.law == k).sum()) for k in LAW_NAMES},
+               "replans": [{"t": x.t, "kind": x.kind, "wall": x.wall,
+                            "remaining": x.remaining if np.isfinite(x.remaining) else None,
+                            "used": x.used} for x in sim.replans]}
     if args.json:
         print(json.dumps(summary))
     else:
         rest = ("still moving at the end" if sim.rest_time is None
                 else f"at rest from t = {sim.rest_time:.3f} s")
-        print(f"{args.controller} on {robot.name}: final error {sim.final_error:.4f} rad "
-              f"(passive {sim.final_passive_error:+.4f} rad), final speed "
-              f"{sim.final_rate:.4f} rad/s, {rest}; kappa_B {sim.kappa_b:.4f} "
+        done = ("" if sim.finished_at is None
+                else f"; finished at t = {sim.finished_at:.3f} s")
+        print(f"{args.controller} on {robot.name}: final error {sim.final_error:.2e} rad "
+              f"(passive {sim.final_passive_error:+.2e} rad), final speed "
+              f"{sim.final_rate:.2e} rad/s, {rest}{done}; kappa_B {sim.kappa_b:.4f} "
               f"(planned {result.kappa_b:.4f}); planned total {result.durations.total:.3f} s")
+        if sim.replans:
+            print(_replan_line(sim.replans))
         if args.out:
             print(f"wrote {args.out}")
     return 0
+
+
+def _replan_line(replans: Any) -> str:
+    """One line on a landing controller's re-plans."""
+    kinds: dict[str, int] = {}
+    for x in replans:
+        if x.used:
+            kinds[x.kind] = kinds.get(x.kind, 0) + 1
+    walls = np.array([x.wall for x in replans]) * 1e3
+    used = ", ".join(f"{k} {v}" for k, v in kinds.items()) or "none"
+    return (f"re-plans: {len(replans)} computed ({used} used), wall time median "
+            f"{np.median(walls):.1f} ms, worst {walls.max():.1f} ms")
 
 
 def _cmd_map(args: argparse.Namespace) -> int:

@@ -118,4 +118,9 @@ def mask(conn: Connection, keep: np.ndarray) -> Connection:
 
 def take(conn: Connection, i: int) -> Connection:
     """Candidate ``i`` of a connection, as a batch of one."""
-    return Connection(**{f.name: getattr(conn, f.name)[i:i + 1] for f in fields(conn)})
+    return take_rows(conn, slice(i, i + 1))
+
+
+def take_rows(conn: Connection, rows: slice | np.ndarray) -> Connection:
+    """The candidates ``rows`` of a connection (a slice or an index array)."""
+    return Connection(**{f.name: getattr(conn, f.name)[rows] for f in fields(conn)})

@@ -33,7 +33,9 @@ joints servoed on θ_a(t)).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -308,21 +310,41 @@ class Controller:
         passage of the passive joint through θ_pB is the target, counted from where the
         joint was at ``t_end``, so that a swing ending between two samples does not miss a
         passage that happened since."""
-        r, p = self.robot, self.plan
+        r = self.robot
         assert self.run is not None
         if self.run.name == "a":
             self.phase = Phase.FREE
             rate = dtheta[r.p]
-            self._rate_sign = np.sign(rate) if rate != 0 else np.sign(p.path_b.dtheta[0, 0])
-            theta_end = theta[r.p] - rate * (t - t_end)
-            gap = self._rate_sign * (p.theta_pB - theta_end)
-            if self.wrap:
-                gap = np.mod(gap, TWO_PI)
-            self.passive_target = theta_end + self._rate_sign * gap
-            self.turn_offset = self.passive_target - p.theta_pB
+            self._target(theta[r.p] - rate * (t - t_end), rate)
         else:
             self.phase = Phase.REST
         self.run = None
+
+    def _target(self, theta_p: float, rate: float) -> None:
+        """The next passage through the plan's θ_pB, counted from the passive angle
+        ``theta_p`` turning at ``rate`` (rad, rad/s), becomes Swing B's trigger."""
+        p = self.plan
+        self._rate_sign = np.sign(rate) if rate != 0 else np.sign(p.path_b.dtheta[0, 0])
+        gap = self._rate_sign * (p.theta_pB - theta_p)
+        if self.wrap:
+            gap = np.mod(gap, TWO_PI)
+        self.passive_target = theta_p + self._rate_sign * gap
+        self.turn_offset = self.passive_target - p.theta_pB
+
+    def adopt(self, plan: Plan, theta_p: float, rate: float) -> float:
+        """Go on (in the free rotation) with ``plan``: the same motion on another model with
+        its own Swing B table (e.g. on an identified robot), its θ_pB the new trigger from the
+        passive angle ``theta_p`` turning at ``rate``. Returns the wait until the passage, s
+        (inf for a passive joint turning away from it, or not at all)."""
+        if self.phase != Phase.FREE:
+            raise InputError("a plan can be adopted in the free rotation only")
+        self.plan = plan
+        self.robot = plan.robot
+        self._target(theta_p, rate)
+        assert self.passive_target is not None
+        if rate == 0 or np.sign(rate) != self._rate_sign:
+            return np.inf
+        return float(abs(self.passive_target - theta_p) / abs(rate))
 
     def _start_b(self, t: float, rate: float, at_target: bool = False) -> None:
         p = self.plan
@@ -376,3 +398,312 @@ class Controller:
     def finished(self) -> bool:
         """Both swings done: the controller only holds the goal."""
         return self.phase == Phase.REST
+
+
+# ------------------------------------------------------------------ the landing controller
+
+
+@dataclass(frozen=True)
+class Landing:
+    """Settings of the landing controller (:class:`LandingController`).
+
+    Attributes:
+        tolerance: Landed: every joint within this of the goal (rad; a limitless passive
+            joint modulo 2π) ...
+        rate_tolerance: ... and every joint slower than this, rad/s.
+        start_tolerance: A start further than this off the plan's (rad), or with the passive
+            joint turning faster than ``rate_tolerance``, is re-planned from the measured
+            state before the motion begins.
+        latency: A re-plan's result is used this long after the state it starts from was
+            measured (s): the arm holds meanwhile, and a plan from the turning passive joint
+            starts from the angle predicted then. A re-plan whose computation takes longer
+            would arrive late (the simulation reports the wall times).
+        identify: Identify the inertial parameters from the swings before Swing B
+            (:class:`~nonholo.identify.InertialFit`) and go on with the identified model.
+        passive_weight, ridge: The fit's settings (see :class:`~nonholo.identify.InertialFit`).
+        kappa_tolerance: Waiting for θ_pB is allowed while the κ_B it implies is within this
+            multiple of Swing B's bound (1: the limits hold).
+        wait_margin: A new swing from the turning passive joint (Swing C) replaces the wait
+            only when it arrives at least this much earlier (s).
+        min_free: The re-plans' shortest free rotation (s), so that a model error left after
+            the identification does not make the arm miss the passage and wait a turn.
+        max_swing_c: Swings from the turning passive joint, at most.
+        max_corrections: Corrective motions after Swing B (the arm not landed), at most ...
+        max_correction_time: ... each at most this long, s.
+    """
+
+    tolerance: float = 5e-3
+    rate_tolerance: float = 5e-3
+    start_tolerance: float = 1e-4
+    latency: float = 0.05
+    identify: bool = True
+    passive_weight: float = 100.0
+    ridge: float = 1e-6
+    kappa_tolerance: float = 1.0
+    wait_margin: float = 0.2
+    min_free: float = 0.1
+    max_swing_c: int = 2
+    max_corrections: int = 2
+    max_correction_time: float = 10.0
+
+    def __post_init__(self) -> None:
+        for name in ("tolerance", "rate_tolerance", "start_tolerance", "passive_weight",
+                     "kappa_tolerance", "max_correction_time"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
+                raise InputError(f"Landing.{name} must be a positive number, got {v!r}")
+        for name in ("latency", "ridge", "wait_margin", "min_free"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and np.isfinite(v) and v >= 0):
+                raise InputError(f"Landing.{name} must be a non-negative number, got {v!r}")
+        for name in ("max_swing_c", "max_corrections"):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and v >= 0):
+                raise InputError(f"Landing.{name} must be a whole number >= 0, got {v!r}")
+
+
+#: Kinds of :class:`Replan`.
+REPLAN_KINDS = ("start", "identified", "swing c", "correction")
+
+
+@dataclass(frozen=True)
+class Replan:
+    """One re-plan of the landing controller.
+
+    Attributes:
+        t: When the state it starts from was measured, s (simulation time).
+        kind: ``"start"`` (from the measured start), ``"identified"`` (the identification
+            at the end of a swing and Swing B re-integrated on the identified model: the wait
+            for θ_pB), ``"swing c"`` (a plan from the turning passive joint), ``"correction"``
+            (after Swing B, the arm not landed).
+        wall: Its computation's wall time, s.
+        remaining: The time to the goal it predicts from ``t``, s (inf: none).
+        used: Whether the controller went on with it.
+    """
+
+    t: float
+    kind: str
+    wall: float
+    remaining: float
+    used: bool
+
+
+class LandingController:
+    """A closed loop that brings the arm to the goal, at rest, under model errors.
+
+    It runs the plan's swings as :class:`Controller` ("feedback": Swing A time-based, Swing B by
+    Eq. 21 and Eq. 28) and re-plans from the measured state (:func:`~nonholo.planner.replan`)
+    where the arm is not where the plan said:
+
+    1. At the start, when the measured start is off the plan's: the plan from there.
+    2. Through every swing before Swing B, the samples feed an online identification of the
+       inertial parameters (:class:`~nonholo.identify.InertialFit`: the passive joint's
+       torque is zero exactly). At the swing's end the controller goes on with the identified
+       model: Swing B is re-integrated on it (its θ_pB and rate), and the free rotation waits
+       for that θ_pB (Swing B's κ_B from the measured rate, Sec. 4) ...
+    3. ... unless a new swing from the turning passive joint (Swing C: the plan from the
+       active joints at rest and the passive joint turning at the measured rate) gets there
+       sooner, or the wait is impossible (the passive joint turning the wrong way, or a κ_B
+       beyond Swing B's limits). Swing C runs as a plan of its own, and at its end step 2
+       applies again.
+    4. After Swing B, when the arm has not landed (:class:`Landing` tolerances): a corrective
+       motion planned from the measured state, at most ``max_corrections`` times.
+
+    ``replans`` lists every re-plan with its wall time. The controller knows only its model
+    (the plan's robot, then the identified one), never the true robot.
+    """
+
+    def __init__(self, plan: Plan, gains: Gains | None = None,
+                 landing: Landing | None = None) -> None:
+        from .identify import InertialFit
+
+        self.plan = plan
+        self.gains = gains or Gains()
+        self.settings = landing or Landing()
+        if not isinstance(self.settings, Landing):
+            raise InputError(f"landing must be a nonholo.feedback.Landing, got {landing!r}")
+        self.robot: UnderactuatedRobot = plan.robot
+        self.wrap = plan.wraps
+        self.replans: list[Replan] = []
+        cfg = self.settings
+        self.fit = (InertialFit(plan.robot, ridge=cfg.ridge, passive_weight=cfg.passive_weight)
+                    if cfg.identify else None)
+        self.inner = Controller(plan, "feedback", self.gains)
+        self.t0 = 0.0
+        self.swing_c = 0
+        self.corrections = 0
+        self.done = False
+        self._started = False
+        self._prev: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None
+
+    # The state the simulation records, from the swing in progress.
+    @property
+    def phase(self) -> Phase:
+        return self.inner.phase
+
+    @property
+    def code(self) -> int:
+        return self.inner.code
+
+    @property
+    def e_p(self) -> float:
+        return self.inner.e_p
+
+    @property
+    def de_p(self) -> float:
+        return self.inner.de_p
+
+    @property
+    def kappa_b(self) -> float:
+        return self.inner.kappa_b
+
+    @property
+    def finished(self) -> bool:
+        """Landed (or out of corrections): the controller only holds the goal."""
+        return self.done
+
+    def _options(self) -> Any:
+        from .search import SearchOptions
+
+        return SearchOptions(min_free=self.settings.min_free)
+
+    def _replan(self, kind: str, t: float, start: np.ndarray, rate: float,
+                goal: np.ndarray | None = None) -> tuple[Plan | None, float]:
+        """A plan of the current request from ``start`` (the passive joint turning at
+        ``rate``) on the current model; (None, wall) when there is none."""
+        import time
+
+        from .errors import NoPlanError
+        from .planner import replan
+
+        began = time.perf_counter()
+        try:
+            new = replan(self.inner.plan, start, start_rate=rate, robot=self.robot, goal=goal,
+                         search_options=self._options())
+        except (NoPlanError, InputError):
+            new = None
+        return new, time.perf_counter() - began
+
+    def _use(self, plan: Plan, t0: float) -> None:
+        """Run ``plan`` from (controller time) ``t0`` on; it holds its start until then."""
+        self.inner = Controller(plan, "feedback", self.gains)
+        self.t0 = float(t0)
+
+    # ---------------------------------------------------------------- decisions
+
+    def _at_start(self, t: float, theta: np.ndarray, dtheta: np.ndarray) -> None:
+        r, cfg, p = self.robot, self.settings, self.plan
+        rate = float(dtheta[r.p])
+        turning = abs(rate) > cfg.rate_tolerance
+        if float(np.abs(theta - p.start).max()) <= cfg.start_tolerance and not turning:
+            return
+        start = theta.copy()
+        if turning:
+            start[r.p] += rate * cfg.latency
+        new, wall = self._replan("start", t, start, rate if turning else 0.0)
+        used = new is not None
+        self.replans.append(Replan(t, "start", wall, cfg.latency + new.durations.total
+                                   if new is not None else np.inf, used))
+        if new is not None:
+            self._use(new, t + cfg.latency)
+
+    def _after_swing(self, t: float, theta: np.ndarray, dtheta: np.ndarray) -> bool:
+        """At the end of a swing before Swing B: identify, re-integrate Swing B, wait or
+        plan Swing C. True when a new plan was taken up."""
+        import time
+
+        from .constraints import ConstraintSet, Resolution
+        from .integrate import integrate_swing
+
+        cfg, cur = self.settings, self.inner.plan
+        began = time.perf_counter()
+        if self.fit is not None and self.fit.rows > 0:
+            self.robot = self.fit.robot()
+        r = self.robot
+        tab = integrate_swing(r, cur.swing_b, cur.goal[r.p], backward=True,
+                              integrator=cur.integrator)
+        cons = ConstraintSet(r, tuple(cur.constraints.items))
+        sw = cur.swing_b
+        kb_max = float(cons.swing_kappa(type(sw)(sw.start[None], sw.end[None], sw.profile),
+                                        tab, "b", Resolution.FINE)[0])
+        rate = float(dtheta[r.p])
+        wait = self.inner.adopt(dataclasses.replace(cur, robot=r, path_b=tab,
+                                                    constraints=cons), float(theta[r.p]), rate)
+        rate_b = float(tab.dtheta[0, 0])
+        kb = rate / rate_b if rate * rate_b > 0 else np.inf
+        t_wait = (wait + 1.0 / kb if np.isfinite(wait) and kb <= cfg.kappa_tolerance * kb_max
+                  else np.inf)
+        self.replans.append(Replan(t, "identified", time.perf_counter() - began, t_wait, True))
+        if self.swing_c >= cfg.max_swing_c or (np.isfinite(t_wait) and wait <= cfg.wait_margin):
+            return False
+        start = theta.copy()
+        start[r.a] = cur.intermediate
+        start[r.p] += rate * cfg.latency
+        new, wall = self._replan("swing c", t, start, rate)
+        t_c = cfg.latency + new.durations.total if new is not None else np.inf
+        take = new is not None and t_c + cfg.wait_margin < t_wait
+        self.replans.append(Replan(t, "swing c", wall, t_c, take))
+        if take:
+            assert new is not None
+            self.swing_c += 1
+            self._use(new, t + cfg.latency)
+        return take
+
+    def _after_b(self, t: float, theta: np.ndarray, dtheta: np.ndarray) -> bool:
+        """Swing B is over: landed, or a corrective motion. True when one was taken up."""
+        r, cfg = self.robot, self.settings
+        err = theta - self.plan.goal
+        if self.wrap:
+            err[r.p] = (err[r.p] + np.pi) % TWO_PI - np.pi
+        if (float(np.abs(err).max()) <= cfg.tolerance
+                and float(np.abs(dtheta).max()) <= cfg.rate_tolerance):
+            self.done = True
+            return False
+        if self.corrections >= cfg.max_corrections:
+            self.done = True
+            return False
+        self.corrections += 1
+        rate = float(dtheta[r.p])
+        turning = abs(rate) > cfg.rate_tolerance
+        start = theta.copy()
+        start[r.a] = self.plan.goal[r.a]
+        if turning:
+            start[r.p] += rate * cfg.latency
+        new, wall = self._replan("correction", t, start, rate if turning else 0.0,
+                                 goal=self.plan.goal)
+        ok = new is not None and new.durations.total <= cfg.max_correction_time
+        self.replans.append(Replan(t, "correction", wall, cfg.latency + new.durations.total
+                                   if new is not None else np.inf, ok))
+        if not ok:
+            self.done = True
+            return False
+        assert new is not None
+        self._use(new, t + cfg.latency)
+        return True
+
+    # ---------------------------------------------------------------- the loop
+
+    def command(self, t: float, theta: np.ndarray, dtheta: np.ndarray,
+                hold: float = 0.0) -> np.ndarray:
+        """Active torques (n,), τ_p = 0 (see :meth:`Controller.command`), with the re-plans
+        and the identification of the class description."""
+        theta = np.asarray(theta, dtype=float)
+        dtheta = np.asarray(dtheta, dtype=float)
+        if not self._started:
+            self._started = True
+            self._at_start(t, theta, dtheta)
+        if self.fit is not None and self._prev is not None:
+            tp, qp, dqp, taup = self._prev
+            self.fit.add_interval(qp, dqp, theta, dtheta, taup, t - tp)
+        before = self.inner.phase
+        tau = self.inner.command(t - self.t0, theta, dtheta, hold)
+        swapped = False
+        if before == Phase.SWING_A and self.inner.phase == Phase.FREE:
+            swapped = self._after_swing(t, theta, dtheta)
+        elif self.inner.finished and not self.done:
+            swapped = self._after_b(t, theta, dtheta)
+        if swapped:  # the new plan's own law from this very sample (it holds its start)
+            tau = self.inner.command(t - self.t0, theta, dtheta, hold)
+        recording = self.fit is not None and self.inner.phase == Phase.SWING_A
+        self._prev = (t, theta.copy(), dtheta.copy(), tau.copy()) if recording else None
+        return tau

@@ -237,11 +237,17 @@ _CHUNK_BYTES = 4 << 20
 @dataclass(frozen=True)
 class SwingJob:
     """One batch of swings to integrate: from rest at s = 0 (Swing A) or, ``backward``, at
-    s = 1 (Swing B). ``theta_rest`` (B,) rad."""
+    s = 1 (Swing B). ``theta_rest`` (B,) rad.
+
+    ``rate0`` (B,), rad: the passive joint's dθ_p/ds at the job's first node instead of rest
+    (a forward swing starting while the passive joint turns at ω: dθ_p/ds = ω/κ, so the table
+    then holds for that κ alone). None: at rest.
+    """
 
     swing: Swing
     theta_rest: np.ndarray
     backward: bool = False
+    rate0: np.ndarray | None = None
 
 
 #: An inverse-dynamics backend of the RK4 kernel: (q (nq, B), v (n, B), a (n, B), out (n, B)),
@@ -328,6 +334,9 @@ def _rk4(robot: UnderactuatedRobot, jobs: list[SwingJob], integrator: RK4
     D_end = np.empty((N + 1, B))  # ... and from the step arriving at it
     Y = np.zeros((2, B))
     Y[0] = np.concatenate([np.broadcast_to(np.asarray(j.theta_rest, float), (b,))
+                           for j, b in zip(jobs, sizes)])
+    Y[1] = np.concatenate([np.zeros(b) if j.rate0 is None
+                           else np.broadcast_to(np.asarray(j.rate0, float), (b,))
                            for j, b in zip(jobs, sizes)])
     YT[0] = Y
     Ys, tmp, F1, F2, F3, F4 = (np.empty((2, B)) for _ in range(6))
@@ -470,7 +479,9 @@ def integrate_swings(robot: UnderactuatedRobot, jobs: list[SwingJob], *,
     """
     swings = [_as_batch(j.swing) for j in jobs]
     jobs = [SwingJob(sw, np.broadcast_to(np.asarray(j.theta_rest, dtype=float),
-                                         (sw.start.shape[0],)).copy(), j.backward)
+                                         (sw.start.shape[0],)).copy(), j.backward,
+                     None if j.rate0 is None else np.broadcast_to(
+                         np.asarray(j.rate0, dtype=float), (sw.start.shape[0],)).copy())
             for sw, j in zip(swings, jobs)]
     if isinstance(integrator, RK4):
         tables, calls = _rk4(robot, jobs, integrator)
@@ -505,7 +516,8 @@ def _adaptive(robot: UnderactuatedRobot, job: SwingJob, integrator: Adaptive, ta
 
     m = int(integrator.table_points) if table else 2
     nodes = np.linspace(s0, s1, max(m, 2))
-    sol = solve_ivp(fun, (s0, s1), np.concatenate([th0, np.zeros(B)]),
+    v0 = np.zeros(B) if job.rate0 is None else np.asarray(job.rate0, dtype=float)
+    sol = solve_ivp(fun, (s0, s1), np.concatenate([th0, v0]),
                     method=integrator.method, t_eval=nodes, rtol=integrator.rtol,
                     atol=integrator.atol)
     if not sol.success:  # pragma: no cover - DOP853 on a smooth ODE
@@ -527,7 +539,8 @@ def eq8(robot: UnderactuatedRobot, swing: Swing, s: float, theta_p: np.ndarray,
 
 def integrate_swing(robot: UnderactuatedRobot, swing: Swing, theta_rest: np.ndarray | float, *,
                     backward: bool = False, integrator: Integrator = RK4(),
-                    table: bool = True) -> PassivePath:
+                    table: bool = True, rate0: np.ndarray | float | None = None
+                    ) -> PassivePath:
     """Integrate Eq. 8 along a (batched) swing from the passive joint at rest.
 
     Args:
@@ -538,6 +551,10 @@ def integrate_swing(robot: UnderactuatedRobot, swing: Swing, theta_rest: np.ndar
         integrator: :class:`RK4` (its kernel and threads included) or :class:`Adaptive`.
         table: Keep the nodes (for sampling); otherwise the adaptive integrator keeps only the
             two ends (RK4 keeps its nodes in any case).
+        rate0: dθ_p/ds at the first node (rad; ω/κ for a passive joint turning at ω rad/s
+            when a swing of factor κ starts); default at rest.
     """
-    return integrate_swings(robot, [SwingJob(swing, theta_rest, backward)],
+    if rate0 is not None:
+        rate0 = np.asarray(rate0, dtype=float)
+    return integrate_swings(robot, [SwingJob(swing, theta_rest, backward, rate0)],
                             integrator=integrator, table=table)[0]

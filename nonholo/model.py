@@ -427,3 +427,23 @@ class UnderactuatedRobot:
             f"UnderactuatedRobot({self.name!r}, joints={self.joint_names}, "
             f"passive={self.passive_name!r}, gravity={self.gravity})"
         )
+
+
+def perturbed(robot: UnderactuatedRobot, *, mass_error: float = 0.0,
+              inertia_error: float = 0.0, name: str | None = None) -> UnderactuatedRobot:
+    """A robot differing from the model (a simulation's "true" robot, or one of a set a robust
+    plan allows for): every link's mass × (1 + mass_error) with its rotational inertia about
+    the centre of mass unchanged, and/or that inertia × (1 + inertia_error) with the mass
+    unchanged. Named ``name`` (default: the robot's name with "(true)")."""
+    if mass_error <= -1.0 or inertia_error <= -1.0:
+        raise InputError("mass and inertia errors must be greater than -1 (a factor 1 + F > 0)")
+    model = pin.Model(robot.model)
+    for i in range(1, model.njoints):
+        inertia = model.inertias[i]
+        model.inertias[i] = pin.Inertia(
+            inertia.mass * (1.0 + mass_error), inertia.lever.copy(),
+            inertia.inertia * (1.0 + inertia_error),
+        )
+    return UnderactuatedRobot(model, robot.passive_name, gravity=robot.gravity,
+                              name=name or f"{robot.name} (true)", urdf_path=robot.urdf_path,
+                              package_dirs=robot.package_dirs, locked=robot.locked)

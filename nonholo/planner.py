@@ -15,16 +15,20 @@ from typing import Any
 
 import numpy as np
 
-from .check import finished, verified
+from .check import finished, passes, verified
+from .check import verify as check_plan
 from .constants import DEFAULT_STEPS, PAPER_MAX_ACC
-from .constraints import Constraint, make_constraints
-from .errors import InputError
+from .constraints import Constraint, ConstraintSet, VelocityLimit, make_constraints
+from .errors import InputError, NoPlanError
 from .integrate import RK4, Integrator
 from .model import UnderactuatedRobot
 from .problem import Problem, SwingACache
 from .profiles import CYCLOID, BangBang, Cycloid, Profile, Trapezoid
 from .results import Plan, build_plan
 from .search import SearchOptions, profile_pair, ranking_integrator, search
+from .robust import Uncertainty, robust_search
+from .turning import found as turning_found
+from .turning import search_turning
 
 log = logging.getLogger(__name__)
 
@@ -71,6 +75,8 @@ def plan(
     cache: SwingACache | None = None,
     verify: bool = True,
     replay_rate: float = 1000.0,
+    start_rate: float = 0.0,
+    uncertainty: Uncertainty | None = None,
 ) -> Plan:
     """Plan a rest-to-rest positioning from ``start`` to ``goal`` (Sec. 3).
 
@@ -102,6 +108,14 @@ def plan(
             when not exact) and open-loop sensitivity, in ``plan.check``.
         replay_rate: The rate (Hz) at which the plan's torques will be sampled (a file's,
             a controller's): the check says where a replay of them at that rate ends.
+        start_rate: The passive joint's rate at the start, rad/s (default 0, at rest): the
+            active joints rest at ``start`` while the passive joint turns (a free rotation's
+            state). The search then runs over θ_am and Swing A's factor together
+            (:mod:`nonholo.turning`); the plan ends at rest at the goal as ever.
+        uncertainty: Model errors to plan for (:class:`~nonholo.robust.Uncertainty`): the
+            posture and κ_A are chosen by the worst time a closed loop that identifies the
+            model in Swing A would take over them (:mod:`nonholo.robust`); default None, the
+            least nominal time.
 
     Raises:
         InputError: bad angles, limits or options. NoPlanError: no posture meets the sign
@@ -115,7 +129,11 @@ def plan(
         raise InputError(f"search_options must be a nonholo.SearchOptions, got {options!r}")
     start = robot.check_angles(start, "start")
     goal = robot.check_angles(goal, "goal")
-    if np.array_equal(start, goal):
+    if not (isinstance(start_rate, (int, float, np.floating)) and not isinstance(start_rate, bool)
+            and np.isfinite(start_rate)):
+        raise InputError(f"start_rate must be a finite passive rate in rad/s, got {start_rate!r}")
+    start_rate = float(start_rate)
+    if np.array_equal(start, goal) and start_rate == 0.0:
         raise InputError("start equals goal: the arm is already there, nothing to plan")
     if isinstance(constraints, Constraint):
         constraints = (constraints,)
@@ -141,15 +159,101 @@ def plan(
         p.ranking = ranking_integrator(p, options)
         return p
 
+    if uncertainty is not None and not isinstance(uncertainty, Uncertainty):
+        raise InputError(f"uncertainty must be a nonholo.Uncertainty, got {uncertainty!r}")
+    if uncertainty is not None and (start_rate or family is not None or options.mode != "fast"):
+        raise InputError("a robust plan (uncertainty) starts from rest with the given profiles "
+                         "and the fast search: drop start_rate, optimize_profiles or mode='grid'")
+    if start_rate:
+        if family is not None:
+            raise InputError("optimize_profiles is not available from a turning passive joint "
+                             "(start_rate): give the profiles instead")
+        _check_start_rate(cons, start_rate)
+        problem = problem_with(profiles)
+        problem.start_rate = start_rate
+        return plan_turning(problem, options, verify, float(replay_rate))
     problem = problem_with(profiles)
     cycloid = problem_with((CYCLOID, CYCLOID)) if family is not None else None
-    found = search(problem, options, family, cycloid)
+    found = (robust_search(problem, options, uncertainty) if uncertainty is not None
+             else search(problem, options, family, cycloid))
     result = build_plan(problem, found.mid, found.conn, found.path_a, found.path_b,
                         found.report, found.profiles)
     result = finished(result, problem)
     if result.durations.total > SLOW:
         log.warning("the plan takes %.4g s: %s", result.durations.total, slow_reason(result))
     return verified(result, problem, found, float(replay_rate)) if verify else result
+
+
+def _check_start_rate(cons: ConstraintSet, rate: float) -> None:
+    vel = cons.of(VelocityLimit)
+    if vel is not None:
+        r = cons.robot
+        limit = float(vel.limit[r.p]) if vel.limit.size == r.n else np.inf
+        if abs(rate) > limit:
+            raise InputError(f"the passive joint's start rate {rate:.4g} rad/s exceeds its "
+                             f"velocity limit {limit:.4g} rad/s: no plan can start there")
+
+
+def plan_turning(problem: Problem, options: SearchOptions, verify: bool = True,
+                 replay_rate: float = 1000.0) -> Plan:
+    """The plan of a problem whose passive joint turns at the start (``problem.start_rate``):
+    the search's finalists (:func:`~nonholo.turning.search_turning`), best first, until one
+    holds its limits on the sampled motion and passes its check (with 4× the RK4 steps if
+    none does at the plan's)."""
+    import dataclasses
+
+    reasons: list[str] = []
+    tries = [problem]
+    if isinstance(problem.integrator, RK4):
+        tries.append(dataclasses.replace(
+            problem, integrator=problem.integrator.with_steps(4 * problem.integrator.steps)))
+    for prob in tries:
+        finalists, report = search_turning(prob, options)
+        for fin in finalists:
+            f = turning_found(prob, fin, report)
+            result = build_plan(prob, f.mid, f.conn, f.path_a, f.path_b, report)
+            try:
+                result = finished(result, prob)
+            except NoPlanError as err:
+                reasons.append(str(err))
+                continue
+            if not verify:
+                return result
+            chk = check_plan(result, replay_rate)
+            if passes(chk):
+                return result.with_check(chk)
+            reasons.append(f"its check lands a segment {chk.defect:.2g} rad off")
+    raise NoPlanError("no plan from the turning passive joint passes: "
+                      + "; ".join(dict.fromkeys(reasons)))
+
+
+def replan(plan: Plan, start: Any, *, start_rate: float = 0.0,
+           robot: UnderactuatedRobot | None = None, goal: Any = None,
+           search_options: SearchOptions | None = None, verify: bool = True,
+           replay_rate: float = 1000.0, uncertainty: Uncertainty | None = None) -> Plan:
+    """The same request as ``plan`` (its constraints, profiles and integrator) from another
+    start, possibly with the passive joint turning (``start_rate``, rad/s), on another model
+    of the arm (``robot``, e.g. an identified one; default the plan's) or to another goal.
+    What a closed loop calls when the arm is not where its plan said; ``uncertainty`` as for
+    :func:`plan` (from rest only)."""
+    robot = robot if robot is not None else plan.robot
+    start = robot.check_angles(start, "start")
+    goal = robot.check_angles(plan.goal if goal is None else goal, "goal")
+    options = search_options if search_options is not None else SearchOptions()
+    cons = ConstraintSet(robot, tuple(plan.constraints.items))
+    problem = Problem(robot, start, goal, cons, plan.integrator,
+                      profiles=(plan.swing_a.profile, plan.swing_b.profile),
+                      min_free=float(options.min_free))
+    problem.ranking = ranking_integrator(problem, options)
+    if start_rate:
+        _check_start_rate(cons, float(start_rate))
+        problem.start_rate = float(start_rate)
+        return plan_turning(problem, options, verify, replay_rate)
+    found = (robust_search(problem, options, uncertainty) if uncertainty is not None
+             else search(problem, options))
+    result = finished(build_plan(problem, found.mid, found.conn, found.path_a, found.path_b,
+                                 found.report, found.profiles), problem)
+    return verified(result, problem, found, replay_rate) if verify else result
 
 
 #: A plan longer than this (s) is said to be slow, with what slows it.

@@ -120,6 +120,9 @@ class Problem:
     min_free: float = 0.0
     cache: SwingACache = field(default_factory=SwingACache)
     evaluations: int = 0  # Eq. 8 evaluations spent so far
+    #: The passive joint's rate at the start, rad/s (0: from rest). Otherwise Swing A's
+    #: s-table depends on κ_A (dθ_p/ds(0) = ω/κ_A): see :meth:`ends_turning`.
+    start_rate: float = 0.0
 
     @property
     def start_a(self) -> np.ndarray:
@@ -164,6 +167,9 @@ class Problem:
             cache: Keep (or take) Swing A of these batches in the problem's cache: a
                 candidate set that every goal of a sweep shares.
         """
+        if self.start_rate:
+            raise ValueError("a start with the passive joint turning: its Swing A depends on "
+                             "κ_A, use ends_turning")
         integrator = (self.ranking if coarse and self.ranking is not None
                       else self.integrator)
         res = resolution or (Resolution.COARSE if coarse else Resolution.FINE)
@@ -181,16 +187,59 @@ class Problem:
         for i, (m, (sw_a, sw_b)) in enumerate(zip(mids, swings)):
             path_a, path_b = paths[2 * i], paths[2 * i + 1]
             self.evaluations += path_a.evaluations + path_b.evaluations
-            th_a, rate_a = path_a.theta[:, -1], path_a.dtheta[:, -1]
-            th_b, rate_b = path_b.theta[:, 0], path_b.dtheta[:, 0]
-            k_sw = cons.swing_kappa(sw_a, path_a, "a", res)
-            k_a = np.minimum(k_sw, cons.free_kappa(
-                FreeRotation(m, th_a, rate_a, th_b, self.wrap), res))
-            k_b = cons.swing_kappa(sw_b, path_b, "b", res)
-            in_a, in_b = cons.swing_ok(m, path_a, "a"), cons.swing_ok(m, path_b, "b")
-            out.append(Ends(m, th_a, rate_a, th_b, rate_b, k_a, k_b, path_a, path_b,
-                            kappa_a_swing=k_sw, inside_a=in_a, inside_b=in_b))
+            out.append(self._assess(m, sw_a, path_a, *self._assess_b(sw_b, path_b, res), res))
         return out
+
+    def _assess_b(self, sw_b: Swing, path_b: PassivePath, res: Resolution
+                  ) -> tuple[PassivePath, np.ndarray, np.ndarray]:
+        """Swing B's table with its largest factor and its admission."""
+        cons = self.constraints
+        return (path_b, cons.swing_kappa(sw_b, path_b, "b", res),
+                cons.swing_ok(sw_b.start, path_b, "b"))
+
+    def _assess(self, m: np.ndarray, sw_a: Swing, path_a: PassivePath, path_b: PassivePath,
+                k_b: np.ndarray, in_b: np.ndarray, res: Resolution) -> Ends:
+        """The ends of both swings of postures ``m`` with their factors' bounds."""
+        cons = self.constraints
+        th_a, rate_a = path_a.theta[:, -1], path_a.dtheta[:, -1]
+        th_b, rate_b = path_b.theta[:, 0], path_b.dtheta[:, 0]
+        k_sw = cons.swing_kappa(sw_a, path_a, "a", res)
+        k_a = np.minimum(k_sw, cons.free_kappa(
+            FreeRotation(m, th_a, rate_a, th_b, self.wrap), res))
+        in_a = cons.swing_ok(m, path_a, "a")
+        return Ends(m, th_a, rate_a, th_b, rate_b, k_a, k_b, path_a, path_b,
+                    kappa_a_swing=k_sw, inside_a=in_a, inside_b=in_b)
+
+    def ends_turning(self, mid: np.ndarray, kappa_a: np.ndarray, *, table: bool = False,
+                     coarse: bool = False) -> Ends:
+        """The ends of candidates (posture, κ_A) from a start where the passive joint turns at
+        ``start_rate``: Swing A of every pair integrated from dθ_p/ds = ω/κ_A (its table holds
+        for that κ_A alone), Swing B once per posture (it does not depend on κ_A).
+
+        Args:
+            mid: (M, n-1) postures θ_am, rad.
+            kappa_a: (M, K) Swing A's factors for each posture, 1/s.
+
+        Returns the ends of the M·K pairs, posture-major (pair ``i·K + k``)."""
+        integrator = (self.ranking if coarse and self.ranking is not None
+                      else self.integrator)
+        res = Resolution.COARSE if coarse else Resolution.FINE
+        r, p = self.robot, self.robot.p
+        mid = np.atleast_2d(np.asarray(mid, dtype=float))
+        kappa_a = np.asarray(kappa_a, dtype=float).reshape(mid.shape[0], -1)
+        M, K = kappa_a.shape
+        need_table = table or self.constraints.reads_table
+        pairs = np.repeat(mid, K, axis=0)
+        sw_a, _ = self.swings(pairs)
+        _, sw_b = self.swings(mid)
+        jobs = [SwingJob(sw_a, np.full(M * K, self.start[p]),
+                         rate0=self.start_rate / kappa_a.ravel()),
+                SwingJob(sw_b, np.full(M, self.goal[p]), backward=True)]
+        path_a, path_b = integrate_swings(r, jobs, integrator=integrator, table=need_table)
+        self.evaluations += path_a.evaluations + path_b.evaluations
+        path_b, k_b, in_b = self._assess_b(sw_b, path_b, res)
+        rep = np.repeat(np.arange(M), K)
+        return self._assess(pairs, sw_a, path_a, path_b.rows(rep), k_b[rep], in_b[rep], res)
 
     def connect(self, e: Ends, margin: float = 0.0) -> Connection:
         """Eq. 9–11 on the swings' ends, within the constraints' admissions; ``margin`` (s)

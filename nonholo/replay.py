@@ -85,7 +85,7 @@ def simulate_open_loop(
     t_out = np.arange(m) / rate
     if t_out[-1] < T:
         t_out = np.append(t_out, T)
-    y = np.concatenate([plan.start, np.zeros(n)])
+    y = np.concatenate([plan.start, plan.start_velocity])
     ys = np.empty((t_out.size, 2 * n))
     for k, (lo, hi) in enumerate(zip(bounds[:-1], bounds[1:])):
         sel = (t_out >= lo) & ((t_out < hi) | ((hi == T) & (t_out <= hi)))

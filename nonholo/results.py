@@ -145,6 +145,10 @@ class Plan:
     #: "acceleration of joint1", "velocity of elbow_joint (passive)", "Eq. 11" (the factor
     #: follows from the other swing's).
     binding: dict[str, str] | None = None
+    #: The passive joint's rate at t = 0, rad/s: 0 for a start at rest; otherwise the plan
+    #: starts from the free rotation's state (active joints at rest, the passive joint
+    #: turning), and Swing A's s-table holds for ``kappa_a`` alone (dθ_p/ds(0) = ω/κ_A).
+    start_rate: float = 0.0
 
     @functools.cached_property
     def _splines(self) -> tuple[QuinticSpline, QuinticSpline]:
@@ -181,10 +185,18 @@ class Plan:
         """Passive angle at the start of Swing B (Eq. 10)."""
         return float(self.path_b.theta[0, 0])
 
+    @property
+    def start_velocity(self) -> np.ndarray:
+        """θ̇ at t = 0 (n,), rad/s: zero but for the passive joint's ``start_rate``."""
+        v = np.zeros(self.robot.n)
+        v[self.robot.p] = self.start_rate
+        return v
+
     def sample(self, t: np.ndarray | float) -> Samples:
         """θ, θ̇, θ̈ and the active torques (RNEA, with the model's gravity) at times ``t`` (s).
 
-        Before 0 the arm rests at the start; after the total time, at the goal.
+        Before 0 the arm rests at the start (a plan with a ``start_rate``: it is at the start
+        at 0); after the total time, at the goal.
         """
         return self.sample_with_residual(t)[0]
 
@@ -262,6 +274,7 @@ class Plan:
                           "total": d.total},
             "kappa": {"a": self.kappa_a, "b": self.kappa_b},
             "passive_rate": self.passive_rate,
+            "start_rate": self.start_rate,
             "turns": self.turns,
             "profiles": {k: {"name": sw.profile.name, **sw.profile.params}
                          for k, sw in (("a", self.swing_a), ("b", self.swing_b))},
@@ -295,4 +308,5 @@ def build_plan(problem: Problem, mid: np.ndarray, conn: Connection, path_a: Pass
         swing_b=Swing(sw_b.start[0], sw_b.end[0], pb),
         path_a=path_a, path_b=path_b, constraints=problem.constraints,
         integrator=problem.integrator, search=report, wraps=problem.wrap,
+        start_rate=float(problem.start_rate),
     )

@@ -205,6 +205,51 @@ class _Search1D:
     profiles: tuple[Profile, Profile] = (CYCLOID, CYCLOID)  # the best one's
 
 
+@dataclass(frozen=True)
+class SplinedEnds:
+    """Both swings' ends on a fine grid of one-joint postures, splined from nodes (see
+    :func:`splined_ends`); each (F,): angles rad, rates dθ_p/ds rad, factors' bounds 1/s
+    (Swing A's with the free rotation's rate bound), admissions as weights in [0, 1]."""
+
+    theta_pA: np.ndarray
+    rate_pA: np.ndarray
+    kappa_a: np.ndarray
+    inside_a: np.ndarray
+    theta_pB: np.ndarray
+    rate_pB: np.ndarray
+    kappa_b: np.ndarray
+    inside_b: np.ndarray
+
+
+def splined_ends(problem: Problem, e: Ends, nodes: np.ndarray, fine: np.ndarray,
+                 pa: Profile, pb: Profile) -> SplinedEnds:
+    """One active joint: the ends ``e`` at posture offsets ``nodes`` (from θ_a0, rad)
+    interpolated onto the offsets ``fine``: the passive states by not-a-knot cubic splines
+    (smooth functions of the posture), the factors' bounds other than the closed-form ones as
+    interpolated ratios to them, the admissions linearly. The free rotation's bounds that
+    depend on its passive rate alone (e.g. the passive velocity limit) are applied; the rest
+    (its torques) are for the finalists."""
+    cons = problem.constraints
+    xg = problem.goal_a[0] - problem.start_a[0]
+
+    def bound(prof: Profile, d: np.ndarray) -> np.ndarray:  # the closed-form κ bound
+        return cons.closed_kappa(d[:, None], prof)
+
+    def ratio(k_all: np.ndarray, k_closed: np.ndarray) -> np.ndarray:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            q = np.where(np.isfinite(k_closed) & (k_closed > 0), k_all / k_closed, 1.0)
+        return np.clip(np.nan_to_num(q, nan=1.0), 0.0, 1.0)
+
+    th_a, rate_a, th_b, rate_b = not_a_knot(
+        nodes, np.stack([e.theta_pA, e.rate_pA, e.theta_pB, e.rate_pB], 1), fine).T
+    k_a = bound(pa, fine) * np.interp(fine, nodes, ratio(e.kappa_a_swing, bound(pa, nodes)))
+    k_a = np.minimum(k_a, cons.free_rate_kappa(rate_a))
+    k_b = bound(pb, xg - fine) * np.interp(fine, nodes,
+                                           ratio(e.kappa_b_max, bound(pb, xg - nodes)))
+    return SplinedEnds(th_a, rate_a, k_a, np.interp(fine, nodes, e.inside_a.astype(float)),
+                       th_b, rate_b, k_b, np.interp(fine, nodes, e.inside_b.astype(float)))
+
+
 def _search_1d(problem: Problem, span: float, step: float, node_step: float,
                density: int, minima: int,
                variants: list[tuple[Profile, Profile]] | None = None) -> _Search1D | None:
@@ -234,36 +279,18 @@ def _search_1d(problem: Problem, span: float, step: float, node_step: float,
     nodes = np.linspace(a, b, m + 1)
     ends = problem.ends_many([(x0 + nodes[:, None], pa, pb) for pa, pb in variants],
                              coarse=True, cache=True)
-    xg = problem.goal_a[0] - x0
-    cons = problem.constraints
     k = np.arange(np.ceil(a / step * density), np.floor(b / step * density) + 1)
     k = k[k != 0]
     fine = k * (step / density)
     F = fine.size
 
-    def bound(prof: Profile, d: np.ndarray) -> np.ndarray:  # the closed-form κ bound
-        return cons.closed_kappa(d[:, None], prof)
-
-    def ratio(k_all: np.ndarray, k_closed: np.ndarray) -> np.ndarray:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            q = np.where(np.isfinite(k_closed) & (k_closed > 0), k_all / k_closed, 1.0)
-        return np.clip(np.nan_to_num(q, nan=1.0), 0.0, 1.0)
-
     # Every variant's swings on the fine grid: Swing A from row i, Swing B from row j.
     th_a, rate_a, k_a, in_a = (np.empty((G, F)) for _ in range(4))
     th_b, rate_b, k_b, in_b = (np.empty((G, F)) for _ in range(4))
     for g, ((pa, pb), e) in enumerate(zip(variants, ends)):
-        th_a[g], rate_a[g], th_b[g], rate_b[g] = not_a_knot(
-            nodes, np.stack([e.theta_pA, e.rate_pA, e.theta_pB, e.rate_pB], 1), fine).T
-        k_a[g] = bound(pa, fine) * np.interp(fine, nodes,
-                                             ratio(e.kappa_a_swing, bound(pa, nodes)))
-        k_b[g] = bound(pb, xg - fine) * np.interp(fine, nodes,
-                                                  ratio(e.kappa_b_max, bound(pb, xg - nodes)))
-        in_a[g] = np.interp(fine, nodes, e.inside_a.astype(float))
-        in_b[g] = np.interp(fine, nodes, e.inside_b.astype(float))
-    # The free rotation's bounds that depend on its passive rate alone (e.g. the passive
-    # velocity limit); the rest (its torques) are checked on the finalists.
-    k_a = np.minimum(k_a, cons.free_rate_kappa(rate_a.ravel()).reshape(rate_a.shape))
+        sp = splined_ends(problem, e, nodes, fine, pa, pb)
+        th_a[g], rate_a[g], k_a[g], in_a[g] = sp.theta_pA, sp.rate_pA, sp.kappa_a, sp.inside_a
+        th_b[g], rate_b[g], k_b[g], in_b[g] = sp.theta_pB, sp.rate_pB, sp.kappa_b, sp.inside_b
     # All pairings at once: (G_A, G_B, F).
     pred = connect(th_a[:, None], rate_a[:, None], th_b[None], rate_b[None], k_a[:, None],
                    k_b[None], wrap=problem.wrap, min_free=problem.min_free)

@@ -14,8 +14,8 @@ import numpy as np
 
 from .constants import TWO_PI
 from .errors import InputError
-from .feedback import Controller, Gains
-from .model import UnderactuatedRobot
+from .feedback import Controller, Gains, Landing, LandingController, Replan
+from .model import UnderactuatedRobot, perturbed
 from .replay import simulate_open_loop, torque_splines
 from .results import Plan, Samples
 
@@ -23,27 +23,6 @@ __all__ = ["Simulation", "perturbed", "simulate", "simulate_open_loop", "torque_
 
 
 # ------------------------------------------------------------------------- closed loop
-
-
-def perturbed(robot: UnderactuatedRobot, *, mass_error: float = 0.0,
-              inertia_error: float = 0.0) -> UnderactuatedRobot:
-    """A "true" robot differing from the model: every link's mass × (1 + mass_error) with its
-    rotational inertia about the centre of mass unchanged, and/or that inertia
-    × (1 + inertia_error) with the mass unchanged."""
-    import pinocchio as pin
-
-    if mass_error <= -1.0 or inertia_error <= -1.0:
-        raise InputError("mass and inertia errors must be greater than -1 (a factor 1 + F > 0)")
-    model = pin.Model(robot.model)
-    for i in range(1, model.njoints):
-        inertia = model.inertias[i]
-        model.inertias[i] = pin.Inertia(
-            inertia.mass * (1.0 + mass_error), inertia.lever.copy(),
-            inertia.inertia * (1.0 + inertia_error),
-        )
-    return UnderactuatedRobot(model, robot.passive_name, gravity=robot.gravity,
-                              name=f"{robot.name} (true)", urdf_path=robot.urdf_path,
-                              package_dirs=robot.package_dirs, locked=robot.locked)
 
 
 @dataclass(frozen=True)
@@ -62,7 +41,11 @@ class Simulation:
         final_rate: max |θ̇(T)| (rad/s).
         rest_time: when the arm came to rest (all |θ̇| < ``rest_tol`` from then on), s;
             None if it is still moving at the end.
-        kappa_b: the time-scaling factor Swing B actually ran with.
+        kappa_b: the time-scaling factor Swing B actually ran with (the last Swing B's).
+        replans: the landing controller's re-plans (:class:`~nonholo.feedback.Replan`: when,
+            what, its wall time, the time to the goal it predicted), empty for the others.
+        finished_at: when the controller finished (s): its motions done, the goal held from
+            then on; None if it had not by the end.
     """
 
     samples: Samples
@@ -75,6 +58,8 @@ class Simulation:
     final_rate: float
     rest_time: float | None
     kappa_b: float
+    replans: tuple[Replan, ...] = ()
+    finished_at: float | None = None
 
     def arrays(self, rate: float) -> dict[str, np.ndarray]:
         """The run at ``rate`` Hz for a file: t, q, dq, ddq, e_p, de_p interpolated linearly,
@@ -95,11 +80,16 @@ class Simulation:
                 "law": self.law[held].astype(float)}
 
 
+#: The controllers :func:`simulate` runs.
+CONTROLLERS = ("landing", "feedback", "feedforward")
+
+
 def simulate(
     plan: Plan,
-    controller: str = "feedback",
+    controller: str = "landing",
     *,
     gains: Gains | None = None,
+    landing: Landing | None = None,
     start_phase: str = "a",
     passive_error: float = 0.0,
     mass_error: float = 0.0,
@@ -115,8 +105,12 @@ def simulate(
     """Simulate ``plan`` under ``controller`` on a true robot that may differ from the model.
 
     Args:
-        controller: "feedback" (Sec. 4) or "feedforward" (the plan replayed in time).
-        start_phase: "a" (from the start) or "b" (from the start of Swing B, as in Fig. 7).
+        controller: "landing" (default: :class:`~nonholo.feedback.LandingController`, re-plans
+            from the measured state and identifies the model until the arm lands), "feedback"
+            (Sec. 4 as the paper has it) or "feedforward" (the plan replayed in time).
+        landing: The landing controller's settings (:class:`~nonholo.feedback.Landing`).
+        start_phase: "a" (from the start) or "b" (from the start of Swing B, as in Fig. 7;
+            the paper's controllers only).
         passive_error: Added to the passive angle of the initial state, rad.
         mass_error, inertia_error: See :func:`perturbed`.
         torque_noise: Standard deviation of Gaussian noise on each active torque, N m.
@@ -132,7 +126,16 @@ def simulate(
     model_robot = plan.robot
     true_robot = (perturbed(model_robot, mass_error=mass_error, inertia_error=inertia_error)
                   if (mass_error or inertia_error) else model_robot)
-    ctrl = Controller(plan, controller, gains, start_phase)
+    if controller not in CONTROLLERS:
+        raise InputError(f"unknown controller '{controller}': use {', '.join(CONTROLLERS)}")
+    ctrl: Controller | LandingController
+    if controller == "landing":
+        if start_phase != "a":
+            raise InputError("the landing controller starts from the plan's start: use "
+                             "start_phase='a' (or the feedback controller for Fig. 7)")
+        ctrl = LandingController(plan, gains, landing)
+    else:
+        ctrl = Controller(plan, controller, gains, start_phase)
     rng = np.random.default_rng(seed)
     n, p = model_robot.n, model_robot.p
     if start_phase == "b":
@@ -141,7 +144,7 @@ def simulate(
         theta, dtheta = ref.q[0].copy(), ref.dq[0].copy()
         horizon = plan.durations.swing_b
     else:
-        theta, dtheta = plan.start.astype(float).copy(), np.zeros(n)
+        theta, dtheta = plan.start.astype(float).copy(), plan.start_velocity.copy()
         horizon = plan.durations.total
     theta[p] += passive_error
     if max_time is None:
@@ -220,4 +223,5 @@ def simulate(
         law=np.array(rows_law), goal=goal, final_error=float(np.abs(err).max()),
         final_passive_error=float(err[p]), final_rate=float(speed[-1]), rest_time=rest_time,
         kappa_b=float(ctrl.kappa_b),
+        replans=tuple(getattr(ctrl, "replans", ())), finished_at=finished_at,
     )

@@ -32,9 +32,11 @@ PACKAGE_DIR = Path(nonholo.__file__).resolve().parent
 
 #: The layers, bottom first: a module may import only modules strictly earlier in the list.
 LAYERS = [
-    "constants", "errors", "model", "robots", "profiles", "swing", "integrate", "constraints",
-    "connection", "problem", "search", "results", "replay", "check", "planner", "feedback",
-    "simulate", "output", "planfile", "mjcf", "trajectory", "maps", "plots", "viewer", "cli",
+    "constants", "errors", "model", "robots", "identify", "profiles", "swing", "integrate",
+    "constraints", "connection", "problem", "search", "turning", "robust", "results", "replay",
+    "check",
+    "planner", "feedback", "simulate", "output", "planfile", "mjcf", "trajectory", "maps", "plots",
+    "viewer", "cli",
 ]
 RANK = {name: i for i, name in enumerate(LAYERS)}
 #: Sub-packages of nonholo that hold data, not Python modules (``importlib.resources``).

@@ -140,7 +140,8 @@ def test_noise_is_seeded(paper_plan):
 def test_simulate_cli_writes_errors_and_laws(tmp_path, capsys):
     out = tmp_path / "sim.npz"
     code = main(["simulate", "--robot", "planar_2r", "--start", "0", "0", "--goal", "0.524",
-                 "1.571", "--from", "b", "--passive-error", "0.1", "--out", str(out), "--json"])
+                 "1.571", "--controller", "feedback", "--from", "b", "--passive-error", "0.1",
+                 "--out", str(out), "--json"])
     assert code == 0
     import json
     summary = json.loads(capsys.readouterr().out)

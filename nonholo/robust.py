@@ -1,0 +1,200 @@
+"""A robust choice of the intermediate posture: the plan a closed loop lands soonest under
+model errors within a set.
+
+A closed loop that identifies the model during Swing A (:class:`~nonholo.feedback.
+LandingController`) runs Swing A at the planned κ_A on the true robot, then waits for the
+true θ_pB and starts Swing B with κ_B from the measured rate (Sec. 4). On a model j of the
+set, Swing A ends at θ_pA^j turning at ω_j = κ_A dθ_pA^j/ds, and that controller then takes
+
+    T_j = 1/κ_A + gap_j/|ω_j| + 1/κ_B^j,   κ_B^j = ω_j / (dθ_pB^j/ds),
+
+gap_j the free rotation from θ_pA^j to the next passage through θ_pB^j (at least ``min_free``
+long). The nominal optimum often has almost no free rotation, or a rate that a small error
+turns around: on another model it misses the passage and waits a full turn, or cannot wait at
+all (κ_B^j beyond Swing B's limits, or rates of opposite signs). The robust search ranks the
+postures by max_j T_j, with κ_A lowered (in closed form) so that κ_B^j is within Swing B's
+limits on every model.
+
+The models are the nominal one and those of an :class:`Uncertainty` (every link's mass, and/or
+rotational inertia, off by the given fractions). One active joint: the swings' ends on every
+model at 5° nodes, splined onto the fast search's fine grid
+(:func:`~nonholo.search.splined_ends`); several: the Sobol set. The best postures are then
+integrated in full on every model and the best of them is the plan (on the nominal model).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from .connection import Connection, connect, take
+from .constraints import ConstraintSet
+from .errors import InputError, NoPlanError
+from .model import UnderactuatedRobot, perturbed
+from .problem import Ends, Problem
+from .search import (_DENSITY, _NODE_STEP, Found, SearchOptions, SearchReport,
+                     _local_minima, _sobol_candidates, splined_ends)
+
+#: Postures integrated in full on every model (the robust ranking's best local minima, each
+#: with its neighbours on the fine grid).
+MINIMA = 4
+#: Several active joints: the best Sobol candidates integrated in full.
+FINALISTS = 12
+
+
+@dataclass(frozen=True)
+class Uncertainty:
+    """The model errors a robust plan allows for: every link's mass off by each fraction of
+    ``mass`` (its rotational inertia about the centre of mass kept), and every link's
+    rotational inertia off by each fraction of ``inertia`` (its mass kept)."""
+
+    mass: tuple[float, ...] = (-0.1, 0.1)
+    inertia: tuple[float, ...] = ()
+
+    def __post_init__(self) -> None:
+        for name in ("mass", "inertia"):
+            values = getattr(self, name)
+            try:
+                ok = all(np.isfinite(v) and v > -1.0 for v in values)
+            except TypeError:
+                ok = False
+            if not ok:
+                raise InputError(f"Uncertainty.{name} must be fractions greater than -1, "
+                                 f"got {values!r}")
+        if not (self.mass or self.inertia):
+            raise InputError("an Uncertainty needs at least one mass or inertia error")
+
+    def models(self, robot: UnderactuatedRobot) -> list[UnderactuatedRobot]:
+        """The models besides the nominal one."""
+        out = [perturbed(robot, mass_error=m, name=f"{robot.name} (mass {m:+g})")
+               for m in self.mass if m]
+        out += [perturbed(robot, inertia_error=i, name=f"{robot.name} (inertia {i:+g})")
+                for i in self.inertia if i]
+        return out
+
+
+def _on(problem: Problem, robot: UnderactuatedRobot) -> Problem:
+    """The same problem on another model of the arm."""
+    return dataclasses.replace(problem, robot=robot,
+                               constraints=ConstraintSet(robot, problem.constraints.items),
+                               evaluations=0)
+
+
+@dataclass(frozen=True)
+class _Worst:
+    """The robust ranking of a batch of postures: κ_A, the nominal connection at that κ_A,
+    and the worst time over the models (inf where some model cannot be joined)."""
+
+    kappa_a: np.ndarray
+    nominal: Connection
+    worst: np.ndarray
+
+
+def _worst(problem: Problem, ends: list[tuple[np.ndarray, ...]]) -> _Worst:
+    """``ends`` per model (nominal first): θ_pA, rate_pA, κ_A bound (Swing A and the free
+    rotation), θ_pB, rate_pB, κ_B bound, admitted. Each array (F,)."""
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        th_a, rate_a, k_a, th_b, rate_b, k_b, ok = ends[0]
+        kappa = np.minimum(k_a, k_b * rate_b / rate_a)  # the nominal plan's κ_A (Eq. 11)
+        for th_a, rate_a, k_a, th_b, rate_b, k_b, ok in ends[1:]:
+            same = rate_a * rate_b > 0
+            kappa = np.where(same, np.minimum(kappa, np.minimum(k_a, k_b * rate_b / rate_a)),
+                             np.nan)
+        kappa = np.where(np.isfinite(kappa) & (kappa > 0), kappa, np.nan)
+        worst = np.zeros_like(kappa)
+        nominal = None
+        for j, (th_a, rate_a, k_a, th_b, rate_b, k_b, ok) in enumerate(ends):
+            c = connect(th_a, rate_a, th_b, rate_b, kappa, np.full_like(kappa, np.inf),
+                        wrap=problem.wrap, min_free=problem.min_free)
+            t = np.where(ok & c.ok & (c.kappa_b <= k_b * (1 + 1e-9)), c.total, np.inf)
+            worst = np.maximum(worst, t)
+            if j == 0:
+                nominal = c
+    assert nominal is not None
+    return _Worst(kappa, nominal, np.where(np.isfinite(worst), worst, np.inf))
+
+
+def _tuple(e: Ends) -> tuple[np.ndarray, ...]:
+    return (e.theta_pA, e.rate_pA, e.kappa_a_max, e.theta_pB, e.rate_pB, e.kappa_b_max,
+            e.inside)
+
+
+def robust_search(problem: Problem, options: SearchOptions, uncertainty: Uncertainty
+                  ) -> Found:
+    """The posture (and κ_A) with the least worst-case time over the nominal model and those
+    of ``uncertainty`` (see the module). The plan is built on the nominal model.
+
+    Raises:
+        NoPlanError: no posture can be joined on every model.
+    """
+    r = problem.robot
+    problems = [problem] + [_on(problem, m) for m in uncertainty.models(r)]
+    for p in problems[1:]:
+        p.ranking = problem.ranking
+    x0 = float(problem.start_a[0])
+    if r.a.size == 1:
+        lo, hi = r.lower[r.a][0], r.upper[r.a][0]
+        a, b = max(-options.span, lo - x0), min(options.span, hi - x0)
+        m = max(4, int(np.ceil((b - a) / _NODE_STEP)))
+        nodes = np.linspace(a, b, m + 1)
+        k = np.arange(np.ceil(a / options.step * _DENSITY),
+                      np.floor(b / options.step * _DENSITY) + 1)
+        fine = k[k != 0] * (options.step / _DENSITY)
+        pa, pb = problem.profiles
+        ends = []
+        for p in problems:
+            (e,) = p.ends_many([(x0 + nodes[:, None], pa, pb)], coarse=True, cache=p is problem)
+            sp = splined_ends(p, e, nodes, fine, pa, pb)
+            ends.append((sp.theta_pA, sp.rate_pA, sp.kappa_a, sp.theta_pB, sp.rate_pB,
+                         sp.kappa_b, (sp.inside_a > 1 - 1e-9) & (sp.inside_b > 1 - 1e-9)))
+        ranked = _worst(problem, ends)
+        picks = []
+        for i in _local_minima(ranked.worst)[:MINIMA]:
+            picks += [j for j in (i - 1, i, i + 1) if 0 <= j < fine.size]
+        cands = x0 + fine[np.unique(picks)][:, None]
+        size = fine.size
+        method = (f"robust over {len(problems)} models: ±{options.span:.4g} rad, RK4 "
+                  f"{options.steps_for(1)} at {_NODE_STEP:.4g} rad splined to {size} postures")
+    else:
+        sobol = _sobol_candidates(problem, options.candidates, options.span, options.seed)
+        ranked = _worst(problem, [_tuple(p.ends(sobol, coarse=True, cache=p is problem))
+                                  for p in problems])
+        order = np.argsort(ranked.worst, kind="stable")
+        cands = sobol[order[np.isfinite(ranked.worst[order])][:FINALISTS]]
+        size = len(sobol)
+        method = (f"robust over {len(problems)} models: sobol {options.candidates} in "
+                  f"±{options.span:.4g} rad (seed {options.seed})")
+    feasible = int(np.isfinite(ranked.worst).sum())
+    if feasible == 0 or cands.size == 0:
+        raise NoPlanError(
+            f"no intermediate posture ({method}) can be joined to the goal on every model of "
+            f"the uncertainty {uncertainty}: try a smaller uncertainty or another goal")
+    full = [p.ends(cands, table=p is problem) for p in problems]
+    final = _worst(problem, [_tuple(e) for e in full])
+    i = int(np.argmin(final.worst))
+    if not np.isfinite(final.worst[i]):
+        raise NoPlanError(
+            f"the postures the robust search ranked ({method}) cannot be joined on every model "
+            "when integrated accurately; try a smaller uncertainty or another goal")
+    e = full[0]
+    conn = problem.connect(dataclasses.replace(
+        e, kappa_a_max=np.minimum(e.kappa_a_max, final.kappa_a)))
+    conn = take(conn, i)
+    report = SearchReport(method=method, candidates=size, feasible=feasible,
+                          best_grid_total=float(np.min(ranked.worst)),
+                          refined_total=float(conn.total[0]),
+                          evaluations=sum(p.evaluations for p in problems))
+    return Found(cands[i], conn, e.path_a.rows(slice(i, i + 1)), e.path_b.rows(slice(i, i + 1)),
+                 problem.profiles, report, cands)
+
+
+def worst_case(problem: Problem, found: Found, uncertainty: Uncertainty) -> float:
+    """The worst time over the models (s) of the plan ``found`` (its posture and κ_A)."""
+    mid = found.mid[None]
+    ends = [p.ends(mid) for p in [problem] + [_on(problem, m)
+                                              for m in uncertainty.models(problem.robot)]]
+    tup = [_tuple(e) for e in ends]
+    tup[0] = tup[0][:2] + (found.conn.kappa_a,) + tup[0][3:]
+    return float(_worst(problem, tup).worst[0])

@@ -1,0 +1,288 @@
+"""Planning from a turning passive joint: the free rotation's own state as a start.
+
+The active joints rest at θ_a0 while the passive joint turns at ω (rad/s): the state of a
+free rotation, or of an arm whose passive joint was left turning. Swing A then starts from
+dθ_p/ds = ω/κ_A, so Eq. 8's solution along it depends on κ_A (from rest it does not, Sec. 3.1):
+the search runs over the pair (θ_am, κ_A). Swing B, from rest at the goal, is as ever.
+
+For a pair, the passive joint leaves Swing A at θ_pA turning at ω_m = κ_A dθ_pA/ds; Eq. 11
+fixes κ_B = ω_m / (dθ_pB/ds), which must be within Swing B's limits (κ_A cannot be lowered to
+meet them without changing Swing A's table), and the free rotation waits for θ_pB.
+
+The search: postures (one active joint: θ_a0 ± span every 5°; several: the Sobol set), each
+with a geometric ladder of κ_A up to its closed-form bound, ranked with the ranking
+integrator; along each posture's ladder, points just short of the edges where the free
+rotation shrinks to ``min_free`` (the optimum is often there, as along θ_am for a start at
+rest); the best pairs integrated in full (the finalists, best first).
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+
+from .connection import Connection, connect, mask, take, take_rows
+from .constants import TWO_PI
+from .errors import NoPlanError
+from .integrate import RK4
+from .problem import Ends, Problem
+from .search import Found, SearchOptions, SearchReport, _sobol_candidates
+
+log = logging.getLogger(__name__)
+
+#: Node spacing of the postures for one active joint (rad).
+NODE_STEP = np.pi / 36.0
+#: κ_A ladder per posture: this many factors from KAPPA_LOW to 1 times the closed-form bound.
+KAPPAS = 12
+KAPPA_LOW = 0.08
+#: Both factors are kept this far below their bounds: the plan cannot be slowed afterwards
+#: (its Swing A holds for its κ_A alone), so the margin absorbs a limit passed between the
+#: nodes the bound was read at.
+KAPPA_MARGIN = 2e-3
+#: Relative steps in κ_A short of a located edge of the free rotation.
+EDGE_BACKOFF = (1e-4, 1e-3, 1e-2)
+#: RK4 steps of the ranking (unless the options say): the pairs are not splined, so the
+#: ranking only orders them, and the finalists are integrated in full.
+RANKING_STEPS = 16
+#: Pairs integrated in full.
+FINALISTS = 12
+#: Postures (the best by their ladder's best pair) whose edges along κ_A are located.
+EDGE_POSTURES = 16
+
+
+def connect_turning(problem: Problem, e: Ends, kappa_a: np.ndarray,
+                    margin: float = 0.0) -> Connection:
+    """Eq. 9–11 for pairs (posture, κ_A) whose κ_A is fixed: infeasible where κ_A exceeds
+    Swing A's bound (or the free rotation's), or where the κ_B it implies exceeds Swing B's."""
+    keep = kappa_a <= (1.0 - KAPPA_MARGIN) * e.kappa_a_max
+    with np.errstate(invalid="ignore"):
+        conn = connect(e.theta_pA, e.rate_pA, e.theta_pB, e.rate_pB,
+                       np.where(keep, kappa_a, np.nan), (1.0 - KAPPA_MARGIN) * e.kappa_b_max,
+                       wrap=problem.wrap, min_free=problem.min_free + margin)
+        keep &= conn.ok & (conn.kappa_a >= kappa_a * (1.0 - 1e-12)) & e.inside
+    return mask(conn, keep)
+
+
+@dataclass(frozen=True)
+class Finalist:
+    """A pair integrated in full: the posture, its connection (a batch of one) and tables."""
+
+    mid: np.ndarray
+    conn: Connection
+    ends: Ends
+
+
+def _postures(problem: Problem, options: SearchOptions) -> np.ndarray:
+    r = problem.robot
+    if r.a.size == 1:
+        x0 = float(problem.start_a[0])
+        lo, hi = r.lower[r.a][0], r.upper[r.a][0]
+        a, b = max(-options.span, lo - x0), min(options.span, hi - x0)
+        m = max(4, int(np.ceil((b - a) / NODE_STEP)))
+        nodes = np.linspace(a, b, m + 1)
+        nodes = nodes[np.abs(nodes) > 1e-9]
+        return x0 + nodes[:, None]
+    return _sobol_candidates(problem, options.candidates, options.span, options.seed)
+
+
+def _edges(problem: Problem, e: Ends, conn: Connection, kappa: np.ndarray
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """(posture index, κ_A) just short of each edge along a posture's ladder where the free
+    rotation shrinks to ``min_free`` (beyond it: a turn more, or infeasible)."""
+    M, K = kappa.shape
+    omega = (kappa.ravel() * e.rate_pA).reshape(M, K)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ahead = (np.sign(omega) * (e.theta_pB - e.theta_pA).reshape(M, K))
+        branch = np.floor(ahead / TWO_PI + 1e-12) if problem.wrap else np.zeros_like(ahead)
+    ok = conn.ok.reshape(M, K)
+    idx, kap = [], []
+    for i in range(M):
+        for k in range(K - 1):
+            for j, n in ((k, k + 1), (k + 1, k)):  # the feasible side j, the other n
+                if not ok[i, j] or not np.isfinite(omega[i, n]) or omega[i, n] == 0:
+                    continue
+                e_j = (ahead[i, j] - TWO_PI * branch[i, j]) / abs(omega[i, j]) - problem.min_free
+                e_n = (ahead[i, n] - TWO_PI * branch[i, j]) / abs(omega[i, n]) - problem.min_free
+                if e_j >= 0 > e_n:
+                    w = e_j / (e_j - e_n)
+                    edge = kappa[i, j] + w * (kappa[i, n] - kappa[i, j])
+                    for d in EDGE_BACKOFF:
+                        idx.append(i)
+                        kap.append(edge - np.sign(kappa[i, n] - kappa[i, j]) * d * edge)
+    return np.array(idx, dtype=int), np.array(kap, dtype=float)
+
+
+#: The one-joint search's fine grid: postures every NODE_STEP / FINE_POSTURES, κ_A ladders
+#: FINE_KAPPAS times denser, both splined from the nodes.
+FINE_POSTURES = 10
+FINE_KAPPAS = 8
+#: Local minima of the fine grid taken as finalists, each with these relative shifts in κ_A.
+MINIMA = 8
+SHIFTS = (0.0, -1e-3, 1e-3, -1e-2, 1e-2)
+
+
+def _local_minima_2d(total: np.ndarray) -> np.ndarray:
+    """Flat indices of the finite local minima of a 2-D array (4-neighbourhood), best first."""
+    t = np.where(np.isfinite(total), total, np.inf)
+    pad = np.pad(t, 1, constant_values=np.inf)
+    c = pad[1:-1, 1:-1]
+    ok = (np.isfinite(c) & (c <= pad[:-2, 1:-1]) & (c <= pad[2:, 1:-1])
+          & (c <= pad[1:-1, :-2]) & (c <= pad[1:-1, 2:]))
+    idx = np.flatnonzero(ok)
+    return idx[np.argsort(t.ravel()[idx], kind="stable")]
+
+
+def _splined_1d(problem: Problem, mids: np.ndarray, ladder: np.ndarray, top: np.ndarray,
+                e: Ends) -> tuple[np.ndarray, np.ndarray, int]:
+    """One active joint: the ends of the (posture, κ_A/κ_cl) node grid splined onto a grid
+    :data:`FINE_POSTURES` × :data:`FINE_KAPPAS` times denser (they are smooth functions of
+    both, as along θ_am from rest), joined there; the best local minima with small shifts
+    in κ_A are returned as (postures (F, 1), κ_A (F,)) with the fine grid's size."""
+    from .integrate import not_a_knot
+
+    cons = problem.constraints
+    x = mids[:, 0] - problem.start_a[0]
+    M, K = len(x), ladder.size
+    lg = np.log(ladder)
+    fl = np.linspace(lg[0], lg[-1], FINE_KAPPAS * (K - 1) + 1)
+    # Each side of the start apart (the swing's extent changes sign there): its nodes and
+    # a grid FINE_POSTURES times denser between its outer ones.
+    sides = []
+    for sel in (x < 0, x > 0):
+        idx = np.flatnonzero(sel)
+        if idx.size >= 4:
+            xs = x[idx]
+            sides.append((idx, np.linspace(xs.min(), xs.max(),
+                                           FINE_POSTURES * (idx.size - 1) + 1)))
+    if not sides:
+        return np.empty((0, 1)), np.empty(0), 0
+    fx = np.concatenate([f for _, f in sides])
+
+    def grid2(v: np.ndarray) -> np.ndarray:  # (M, K) -> (Fm, Fk), along κ then posture
+        along_k = not_a_knot(lg, v.reshape(M, K).T, fl)  # (Fk, M)
+        return np.concatenate([not_a_knot(x[idx], along_k[:, idx].T, f) for idx, f in sides])
+
+    def grid1(v: np.ndarray) -> np.ndarray:  # (M,) -> (Fm,)
+        return np.concatenate([not_a_knot(x[idx], v[idx][:, None], f)[:, 0]
+                               for idx, f in sides])
+
+    th_a, rate_a = grid2(e.theta_pA), grid2(e.rate_pA)
+    rep = slice(None, None, K)  # Swing B: one per posture
+    th_b, rate_b = grid1(e.theta_pB[rep]), grid1(e.rate_pB[rep])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rho_a = grid2(np.where(np.isfinite(e.kappa_a_max), e.kappa_a_max, 1e9)
+                      / np.repeat(top, K))
+        cl_b = cons.closed_kappa((problem.goal_a[0] - mids[:, 0])[:, None],
+                                 problem.profiles[1])
+        rho_b = np.clip(np.nan_to_num(e.kappa_b_max[rep] / cl_b, nan=1.0, posinf=1.0), 0, 1)
+    fine_top = cons.closed_kappa(fx[:, None], problem.profiles[0])
+    fine_top = np.where(np.isfinite(fine_top), fine_top, 10.0)
+    k_b = cons.closed_kappa((problem.goal_a[0] - problem.start_a[0] - fx)[:, None],
+                            problem.profiles[1]) * grid1(rho_b)
+    inside = (grid2(e.inside.astype(float)) > 1 - 1e-9)
+    kap = fine_top[:, None] * np.exp(fl)[None, :]
+    keep = inside & (np.exp(fl)[None, :] <= (1.0 - KAPPA_MARGIN) * rho_a)
+    with np.errstate(invalid="ignore"):
+        conn = connect(th_a, rate_a, th_b[:, None], rate_b[:, None], np.where(keep, kap, np.nan),
+                       (1.0 - KAPPA_MARGIN) * k_b[:, None], wrap=problem.wrap,
+                       min_free=problem.min_free)
+        keep &= conn.ok & (conn.kappa_a >= kap * (1.0 - 1e-12))
+    total = np.where(keep, conn.total, np.inf)
+    picks = _local_minima_2d(total)[:MINIMA]
+    i, j = np.unravel_index(picks, total.shape)
+    pm = np.repeat(fx[i], len(SHIFTS))
+    pk = (kap[i, j][:, None] * (1.0 + np.array(SHIFTS))[None, :]).ravel()
+    return problem.start_a[0] + pm[:, None], pk, int(total.size)
+
+
+def search_turning(problem: Problem, options: SearchOptions) -> tuple[list[Finalist],
+                                                                     SearchReport]:
+    """Search (θ_am, κ_A) from a turning start (see the module). Returns the finalists that
+    can be joined, best first, and the report.
+
+    Raises:
+        NoPlanError: no pair can be joined within the limits.
+    """
+    cons = problem.constraints
+    if options.ranking_steps is None and options.mode == "fast":
+        base = problem.integrator
+        problem.ranking = (base.with_steps(RANKING_STEPS)
+                           if isinstance(base, RK4) and base.steps > RANKING_STEPS
+                           else RK4(RANKING_STEPS) if not isinstance(base, RK4) else None)
+    mids = _postures(problem, options)
+    prof_a = problem.profiles[0]
+    top = cons.closed_kappa(mids - problem.start_a[None], prof_a)  # (M,)
+    top = np.where(np.isfinite(top), top, 10.0)  # an unlimited swing: up to 10 /s
+    kappa = top[:, None] * np.geomspace(KAPPA_LOW, 1.0, KAPPAS)[None, :]
+    e = problem.ends_turning(mids, kappa, coarse=True)
+    conn = connect_turning(problem, e, kappa.ravel())
+    feasible = int(np.isfinite(conn.total).sum())
+    best_of = np.min(conn.total.reshape(len(mids), KAPPAS), axis=1)
+    # One active joint: the splines (below) resolve the edges; several: located here.
+    keep = np.argsort(best_of, kind="stable")[:EDGE_POSTURES if mids.shape[1] > 1 else 0]
+    keep = keep[np.isfinite(best_of[keep])]
+    sub = np.repeat(keep * KAPPAS, KAPPAS) + np.tile(np.arange(KAPPAS), keep.size)
+    ei, ek = _edges(problem, _rows(e, sub), take_rows(conn, sub), kappa[keep])
+    ei = keep[ei]
+    # Ranked: the ladder's best pairs and the edge points (those ranked too, with the
+    # ranking integrator), then the best distinct ones in full.
+    cand_i = [np.repeat(np.arange(len(mids)), KAPPAS)]
+    cand_k = [kappa.ravel()]
+    cand_t = [conn.total]
+    if ei.size:
+        e2 = problem.ends_turning(mids[ei], ek[:, None], coarse=True)
+        c2 = connect_turning(problem, e2, ek)
+        cand_i.append(ei)
+        cand_k.append(ek)
+        cand_t.append(c2.total)
+        feasible += int(np.isfinite(c2.total).sum())
+    ci, ck, ct = (np.concatenate(x) for x in (cand_i, cand_k, cand_t))
+    method = (f"postures × {KAPPAS} κ_A from a passive rate of {problem.start_rate:.4g} rad/s "
+              f"({len(mids)} postures, {ei.size} edge points)")
+    extra_mid = np.empty((0, mids.shape[1]))
+    extra_k = np.empty(0)
+    if problem.robot.a.size == 1 and feasible:
+        extra_mid, extra_k, size = _splined_1d(problem, mids, np.geomspace(KAPPA_LOW, 1.0,
+                                                                           KAPPAS), top, e)
+        method += f", splined to {size} pairs"
+    if feasible == 0:
+        raise NoPlanError(
+            f"no intermediate posture and Swing A speed ({len(ci)} pairs: {method}) joins the "
+            f"turning passive joint to the goal within the limits (the passive rates after "
+            "Swing A and before Swing B have opposite signs, or Swing B's factor that Eq. 11 "
+            "then fixes exceeds its limits); try another goal, wider limits, or a wider search")
+    order = np.argsort(ct, kind="stable")
+    order = order[np.isfinite(ct[order])][:FINALISTS if not extra_k.size else FINALISTS // 3]
+    fin_mid = np.concatenate([mids[ci[order]], extra_mid])
+    fin_k = np.concatenate([ck[order], extra_k])
+    ef = problem.ends_turning(fin_mid, fin_k[:, None], table=True)
+    cf = connect_turning(problem, ef, fin_k)
+    out = [Finalist(fin_mid[j], take(cf, int(j)), _row(ef, int(j)))
+           for j in np.argsort(cf.total, kind="stable") if np.isfinite(cf.total[j])]
+    report = SearchReport(method=method, candidates=int(len(ci)), feasible=feasible,
+                          best_grid_total=float(ct[order[0]]) if order.size else np.inf,
+                          refined_total=float(out[0].conn.total[0]) if out else np.inf,
+                          evaluations=problem.evaluations)
+    if not out:
+        raise NoPlanError(
+            f"the pairs the search ranked ({method}) cannot be joined when integrated "
+            "accurately; try a finer --steps or another goal")
+    return out, report
+
+
+def _row(e: Ends, j: int) -> Ends:
+    return _rows(e, slice(j, j + 1))
+
+
+def _rows(e: Ends, sl: slice | np.ndarray) -> Ends:
+    return Ends(e.mid[sl], e.theta_pA[sl], e.rate_pA[sl], e.theta_pB[sl], e.rate_pB[sl],
+                e.kappa_a_max[sl], e.kappa_b_max[sl], e.path_a.rows(sl), e.path_b.rows(sl),
+                e.kappa_a_swing[sl], e.inside_a[sl], e.inside_b[sl])
+
+
+def found(problem: Problem, fin: Finalist, report: SearchReport) -> Found:
+    """A finalist as the search's answer (for :func:`~nonholo.results.build_plan`)."""
+    return Found(fin.mid, fin.conn, fin.ends.path_a, fin.ends.path_b, problem.profiles, report,
+                 fin.mid[None])

@@ -252,6 +252,9 @@ def build_parser() -> argparse.ArgumentParser:
     sm.add_argument("--rate", type=float, default=1000.0, metavar="HZ",
                     help="samples per second of --out (default 1000): states interpolated, "
                          "torques and laws as held by the controller")
+    sm.add_argument("--plot", metavar="FIG",
+                    help="write e_p against time (the Fig. 7 kind) with the re-plans marked "
+                         "to FIG.png or FIG.svg")
 
     mp = sub.add_parser("map", help="plan to every goal of a grid (the paper's Fig. 4): CSV "
                                     "and heat map")
@@ -554,6 +557,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             raise InputError(f"{flag} must be greater than -1 (a factor 1 + F > 0), got {value}")
     if not args.period > 0:
         raise InputError(f"--period must be positive, got {args.period}")
+    if args.plot:
+        check_output_path(args.plot, (".png", ".svg"), "figure file")
     result, _ = _load_and_plan(args, verify=False)
     robot = result.robot
     sim = simulate(result, args.controller, start_phase=args.start_phase,
@@ -588,6 +593,15 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             print(_replan_line(sim.replans))
         if args.out:
             print(f"wrote {args.out}")
+    if args.plot:
+        from .plots import figure_tracking_error, save
+
+        marks = [(x.t, x.kind) for x in sim.replans if x.used]
+        save(figure_tracking_error({args.controller: (sim.samples.t, sim.e_p)}, marks=marks,
+                                   title=f"{args.controller}: passive path error e_p"),
+             args.plot)
+        if not args.json:
+            print(f"wrote {args.plot}")
     return 0
 
 

@@ -402,6 +402,19 @@ class ConstraintSet:
         for c in self.items:
             c.check_point(self.robot, theta, what)
 
+    def tightened(self, fraction: float, robot: UnderactuatedRobot | None = None
+                  ) -> ConstraintSet:
+        """The same constraints (on ``robot``, default this set's) with every per-joint limit
+        (acceleration, velocity, jerk, torque) lowered by ``fraction`` (0 <= fraction < 1);
+        position limits and constraints of your own as they are. A closed loop plans with
+        the margin, so that what it measures may need a little more without passing a
+        limit."""
+        if not 0.0 <= fraction < 1.0:
+            raise InputError(f"a limit margin must be in [0, 1), got {fraction!r}")
+        items = tuple(type(c)(c.limit * (1.0 - fraction)) if type(c) in (
+            AccelerationLimit, VelocityLimit, JerkLimit, TorqueLimit) else c for c in self.items)
+        return ConstraintSet(robot if robot is not None else self.robot, items)
+
     def closed_kappa(self, delta: np.ndarray, profile: Profile) -> np.ndarray:
         """The closed-form bound of swings of extent ``delta`` (B, n-1) with ``profile``."""
         d = np.atleast_2d(delta)

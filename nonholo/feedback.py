@@ -44,6 +44,7 @@ from .integrate import PassivePath, QuinticSpline
 from .model import UnderactuatedRobot
 from .constants import TWO_PI
 from .results import Phase, Plan
+from .robust import Uncertainty
 from .swing import Swing, reduced_constraint
 
 # Codes of the law in force, as stored in a simulation's ``law`` array.
@@ -418,11 +419,19 @@ class Landing:
             measured (s): the arm holds meanwhile, and a plan from the turning passive joint
             starts from the angle predicted then. A re-plan whose computation takes longer
             would arrive late (the simulation reports the wall times).
+        uncertainty: Model errors the plan from the start allows for
+            (:class:`~nonholo.robust.Uncertainty`, default every mass ±10 %): the motion is
+            re-planned before it begins for the least worst-case time over them (even from
+            the plan's own start; the nominal plan where no robust one exists). None:
+            re-planned only from a start off the plan's, for the least nominal time.
         identify: Identify the inertial parameters from the swings before Swing B
             (:class:`~nonholo.identify.InertialFit`) and go on with the identified model.
         passive_weight, ridge: The fit's settings (see :class:`~nonholo.identify.InertialFit`).
         kappa_tolerance: Waiting for θ_pB is allowed while the κ_B it implies is within this
             multiple of Swing B's bound (1: the limits hold).
+        limit_margin: The re-plans plan with every per-joint limit (acceleration, velocity,
+            jerk, torque) lowered by this fraction, so that the κ_B a measured rate asks for
+            after a re-planned swing stays within the true limits.
         wait_margin: A new swing from the turning passive joint (Swing C) replaces the wait
             only when it arrives at least this much earlier (s).
         min_free: The re-plans' shortest free rotation (s), so that a model error left after
@@ -436,10 +445,12 @@ class Landing:
     rate_tolerance: float = 5e-3
     start_tolerance: float = 1e-4
     latency: float = 0.05
+    uncertainty: Uncertainty | None = Uncertainty()
     identify: bool = True
     passive_weight: float = 100.0
     ridge: float = 1e-6
     kappa_tolerance: float = 1.0
+    limit_margin: float = 0.1
     wait_margin: float = 0.2
     min_free: float = 0.1
     max_swing_c: int = 2
@@ -452,6 +463,8 @@ class Landing:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
                 raise InputError(f"Landing.{name} must be a positive number, got {v!r}")
+        if not (isinstance(self.limit_margin, (int, float)) and 0 <= self.limit_margin < 1):
+            raise InputError(f"Landing.limit_margin must be in [0, 1), got {self.limit_margin!r}")
         for name in ("latency", "ridge", "wait_margin", "min_free"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v >= 0):
@@ -534,6 +547,7 @@ class LandingController:
         self.corrections = 0
         self.done = False
         self._started = False
+        self._waiting = False
         self._prev: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None
 
     # The state the simulation records, from the swing in progress.
@@ -547,11 +561,12 @@ class LandingController:
 
     @property
     def e_p(self) -> float:
-        return self.inner.e_p
+        """The swing's path error (rad); NaN while a re-plan's motion waits to begin."""
+        return np.nan if self._waiting else self.inner.e_p
 
     @property
     def de_p(self) -> float:
-        return self.inner.de_p
+        return np.nan if self._waiting else self.inner.de_p
 
     @property
     def kappa_b(self) -> float:
@@ -568,7 +583,8 @@ class LandingController:
         return SearchOptions(min_free=self.settings.min_free)
 
     def _replan(self, kind: str, t: float, start: np.ndarray, rate: float,
-                goal: np.ndarray | None = None) -> tuple[Plan | None, float]:
+                goal: np.ndarray | None = None, uncertainty: Uncertainty | None = None
+                ) -> tuple[Plan | None, float]:
         """A plan of the current request from ``start`` (the passive joint turning at
         ``rate``) on the current model; (None, wall) when there is none."""
         import time
@@ -579,7 +595,9 @@ class LandingController:
         began = time.perf_counter()
         try:
             new = replan(self.inner.plan, start, start_rate=rate, robot=self.robot, goal=goal,
-                         search_options=self._options())
+                         search_options=self._options(), uncertainty=uncertainty,
+                         constraints=self.plan.constraints.tightened(
+                             self.settings.limit_margin, self.robot))
         except (NoPlanError, InputError):
             new = None
         return new, time.perf_counter() - began
@@ -595,12 +613,18 @@ class LandingController:
         r, cfg, p = self.robot, self.settings, self.plan
         rate = float(dtheta[r.p])
         turning = abs(rate) > cfg.rate_tolerance
-        if float(np.abs(theta - p.start).max()) <= cfg.start_tolerance and not turning:
+        robust = cfg.uncertainty is not None and not turning
+        if (float(np.abs(theta - p.start).max()) <= cfg.start_tolerance and not turning
+                and not robust):
             return
         start = theta.copy()
         if turning:
             start[r.p] += rate * cfg.latency
-        new, wall = self._replan("start", t, start, rate if turning else 0.0)
+        new, wall = self._replan("start", t, start, rate if turning else 0.0,
+                                 uncertainty=cfg.uncertainty if robust else None)
+        if new is None and robust:  # no robust plan: the nominal one
+            new, more = self._replan("start", t, start, 0.0)
+            wall += more
         used = new is not None
         self.replans.append(Replan(t, "start", wall, cfg.latency + new.durations.total
                                    if new is not None else np.inf, used))
@@ -622,7 +646,7 @@ class LandingController:
         r = self.robot
         tab = integrate_swing(r, cur.swing_b, cur.goal[r.p], backward=True,
                               integrator=cur.integrator)
-        cons = ConstraintSet(r, tuple(cur.constraints.items))
+        cons = ConstraintSet(r, tuple(self.plan.constraints.items))  # the true limits
         sw = cur.swing_b
         kb_max = float(cons.swing_kappa(type(sw)(sw.start[None], sw.end[None], sw.profile),
                                         tab, "b", Resolution.FINE)[0])
@@ -696,6 +720,7 @@ class LandingController:
             tp, qp, dqp, taup = self._prev
             self.fit.add_interval(qp, dqp, theta, dtheta, taup, t - tp)
         before = self.inner.phase
+        self._waiting = t < self.t0
         tau = self.inner.command(t - self.t0, theta, dtheta, hold)
         swapped = False
         if before == Phase.SWING_A and self.inner.phase == Phase.FREE:
@@ -703,6 +728,7 @@ class LandingController:
         elif self.inner.finished and not self.done:
             swapped = self._after_b(t, theta, dtheta)
         if swapped:  # the new plan's own law from this very sample (it holds its start)
+            self._waiting = t < self.t0
             tau = self.inner.command(t - self.t0, theta, dtheta, hold)
         recording = self.fit is not None and self.inner.phase == Phase.SWING_A
         self._prev = (t, theta.copy(), dtheta.copy(), tau.copy()) if recording else None

@@ -230,17 +230,19 @@ def plan_turning(problem: Problem, options: SearchOptions, verify: bool = True,
 def replan(plan: Plan, start: Any, *, start_rate: float = 0.0,
            robot: UnderactuatedRobot | None = None, goal: Any = None,
            search_options: SearchOptions | None = None, verify: bool = True,
-           replay_rate: float = 1000.0, uncertainty: Uncertainty | None = None) -> Plan:
+           replay_rate: float = 1000.0, uncertainty: Uncertainty | None = None,
+           constraints: ConstraintSet | None = None) -> Plan:
     """The same request as ``plan`` (its constraints, profiles and integrator) from another
     start, possibly with the passive joint turning (``start_rate``, rad/s), on another model
     of the arm (``robot``, e.g. an identified one; default the plan's) or to another goal.
     What a closed loop calls when the arm is not where its plan said; ``uncertainty`` as for
-    :func:`plan` (from rest only)."""
+    :func:`plan` (from rest only); ``constraints`` replace the plan's (e.g. tightened, see
+    :meth:`~nonholo.constraints.ConstraintSet.tightened`)."""
     robot = robot if robot is not None else plan.robot
     start = robot.check_angles(start, "start")
     goal = robot.check_angles(plan.goal if goal is None else goal, "goal")
     options = search_options if search_options is not None else SearchOptions()
-    cons = ConstraintSet(robot, tuple(plan.constraints.items))
+    cons = ConstraintSet(robot, tuple((constraints or plan.constraints).items))
     problem = Problem(robot, start, goal, cons, plan.integrator,
                       profiles=(plan.swing_a.profile, plan.swing_b.profile),
                       min_free=float(options.min_free))

@@ -119,15 +119,26 @@ def figure_postures(arr: PlanFile, count: int = 16) -> Any:
     return fig
 
 
-def figure_tracking_error(curves: dict[str, tuple[np.ndarray, np.ndarray]]) -> Any:
+def figure_tracking_error(curves: dict[str, tuple[np.ndarray, np.ndarray]],
+                          marks: list[tuple[float, str]] | tuple[()] = (),
+                          title: str = "Fig. 7: tracking error") -> Any:
     """Fig. 7: the passive joint's path error e_p against time, one line per controller
-    (name -> (t, e_p); e_p is NaN off the swings)."""
+    (name -> (t, e_p); e_p is NaN off the swings), with instants ``marks`` (t in s, label:
+    e.g. a landing controller's re-plans) drawn as labelled vertical lines."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(8, 4))
     for (name, (t, e_p)), lw in zip(curves.items(), (1.0, 2.5, 1.5, 1.5, 1.5, 1.5)):
         ax.plot(t, e_p, lw=lw, label=name)
     ax.axhline(0, color="k", lw=0.5)
-    ax.set(xlabel="t (s)", ylabel="e_p (rad)", title="Fig. 7: tracking error")
+    merged: dict[float, list[str]] = {}
+    for t, label in marks:  # several at one instant share a line
+        merged.setdefault(round(float(t), 9), []).append(label)
+    for t, labels in merged.items():
+        label = ", ".join(dict.fromkeys(labels))
+        ax.axvline(t, color="0.4", lw=0.8, ls="--")
+        ax.annotate(label, (t, 1.0), xycoords=("data", "axes fraction"), rotation=90,
+                    va="top", ha="right", fontsize=7, color="0.3")
+    ax.set(xlabel="t (s)", ylabel="e_p (rad)", title=title)
     ax.legend()
     ax.grid(alpha=0.3)
     fig.tight_layout()

@@ -10,10 +10,13 @@ fixes κ_B = ω_m / (dθ_pB/ds), which must be within Swing B's limits (κ_A can
 meet them without changing Swing A's table), and the free rotation waits for θ_pB.
 
 The search: postures (one active joint: θ_a0 ± span every 5°; several: the Sobol set), each
-with a geometric ladder of κ_A up to its closed-form bound, ranked with the ranking
-integrator; along each posture's ladder, points just short of the edges where the free
-rotation shrinks to ``min_free`` (the optimum is often there, as along θ_am for a start at
-rest); the best pairs integrated in full (the finalists, best first).
+with a geometric ladder of κ_A up to its closed-form bound, ranked with a cheap RK4. One active
+joint: the ends are smooth functions of (θ_am, log κ_A), so they are splined onto a grid 10 ×
+8 times denser, where the free rotation's edges (it shrinks to ``min_free``; the optimum is
+often there) are resolved, and the grid's best local minima are taken with small shifts in
+κ_A. Several: points just short of those edges along each of the best postures' ladders, and
+a batched pattern search in (θ_am, log κ_A) from the best pairs. The candidates are then
+integrated in full (the finalists, best first).
 """
 
 from __future__ import annotations
@@ -36,6 +39,8 @@ log = logging.getLogger(__name__)
 NODE_STEP = np.pi / 36.0
 #: κ_A ladder per posture: this many factors from KAPPA_LOW to 1 times the closed-form bound.
 KAPPAS = 12
+#: ... several active joints: fewer factors per posture (the pattern search refines them).
+KAPPAS_ND = 8
 KAPPA_LOW = 0.08
 #: Both factors are kept this far below their bounds: the plan cannot be slowed afterwards
 #: (its Swing A holds for its κ_A alone), so the margin absorbs a limit passed between the
@@ -197,6 +202,39 @@ def _splined_1d(problem: Problem, mids: np.ndarray, ladder: np.ndarray, top: np.
     return problem.start_a[0] + pm[:, None], pk, int(total.size)
 
 
+#: Several active joints: the best pairs refined together by a pattern search in
+#: (θ_am, log κ_A), with these first steps (rad, and in log κ_A), halved when no step improves.
+REFINE_STARTS = 6
+REFINE_STEP = 0.2
+REFINE_LOG_STEP = 0.2
+REFINE_ITERATIONS = 12
+
+
+def _refine(problem: Problem, mids: np.ndarray, kappa: np.ndarray, totals: np.ndarray
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """A batched pattern search over (θ_am, log κ_A) from several pairs at once, with the
+    ranking integrator: every start tries ± its step along each posture axis and in log κ_A,
+    all in one batch, moves to its best improvement or halves its step. Returns the pairs
+    reached (they are integrated in full with the finalists)."""
+    x = np.concatenate([mids, np.log(kappa)[:, None]], axis=1)
+    f = totals.astype(float).copy()
+    S, D = x.shape
+    h = np.tile(np.r_[np.full(D - 1, REFINE_STEP), REFINE_LOG_STEP], (S, 1))
+    eye = np.eye(D)
+    for _ in range(REFINE_ITERATIONS):
+        trial = (x[:, None, :] + np.concatenate([eye, -eye])[None] * h[:, None, :]
+                 ).reshape(-1, D)
+        e = problem.ends_turning(trial[:, :-1], np.exp(trial[:, -1])[:, None], coarse=True)
+        t = connect_turning(problem, e, np.exp(trial[:, -1])).total.reshape(S, 2 * D)
+        j = np.argmin(t, axis=1)
+        better = t[np.arange(S), j] < f
+        x[better] = trial.reshape(S, 2 * D, D)[better, j[better]]
+        f[better] = t[np.arange(S), j][better]
+        h[~better] *= 0.5
+    shift = 1.0 + np.array(SHIFTS)  # next to an edge, the full integration may fall off it
+    return np.repeat(x[:, :-1], shift.size, axis=0), (np.exp(x[:, -1])[:, None] * shift).ravel()
+
+
 def search_turning(problem: Problem, options: SearchOptions) -> tuple[list[Finalist],
                                                                      SearchReport]:
     """Search (θ_am, κ_A) from a turning start (see the module). Returns the finalists that
@@ -215,20 +253,22 @@ def search_turning(problem: Problem, options: SearchOptions) -> tuple[list[Final
     prof_a = problem.profiles[0]
     top = cons.closed_kappa(mids - problem.start_a[None], prof_a)  # (M,)
     top = np.where(np.isfinite(top), top, 10.0)  # an unlimited swing: up to 10 /s
-    kappa = top[:, None] * np.geomspace(KAPPA_LOW, 1.0, KAPPAS)[None, :]
+    K = KAPPAS if problem.robot.a.size == 1 else KAPPAS_ND
+    ladder = np.geomspace(KAPPA_LOW, 1.0, K)
+    kappa = top[:, None] * ladder[None, :]
     e = problem.ends_turning(mids, kappa, coarse=True)
     conn = connect_turning(problem, e, kappa.ravel())
     feasible = int(np.isfinite(conn.total).sum())
-    best_of = np.min(conn.total.reshape(len(mids), KAPPAS), axis=1)
+    best_of = np.min(conn.total.reshape(len(mids), K), axis=1)
     # One active joint: the splines (below) resolve the edges; several: located here.
     keep = np.argsort(best_of, kind="stable")[:EDGE_POSTURES if mids.shape[1] > 1 else 0]
     keep = keep[np.isfinite(best_of[keep])]
-    sub = np.repeat(keep * KAPPAS, KAPPAS) + np.tile(np.arange(KAPPAS), keep.size)
+    sub = np.repeat(keep * K, K) + np.tile(np.arange(K), keep.size)
     ei, ek = _edges(problem, _rows(e, sub), take_rows(conn, sub), kappa[keep])
     ei = keep[ei]
     # Ranked: the ladder's best pairs and the edge points (those ranked too, with the
     # ranking integrator), then the best distinct ones in full.
-    cand_i = [np.repeat(np.arange(len(mids)), KAPPAS)]
+    cand_i = [np.repeat(np.arange(len(mids)), K)]
     cand_k = [kappa.ravel()]
     cand_t = [conn.total]
     if ei.size:
@@ -239,13 +279,12 @@ def search_turning(problem: Problem, options: SearchOptions) -> tuple[list[Final
         cand_t.append(c2.total)
         feasible += int(np.isfinite(c2.total).sum())
     ci, ck, ct = (np.concatenate(x) for x in (cand_i, cand_k, cand_t))
-    method = (f"postures × {KAPPAS} κ_A from a passive rate of {problem.start_rate:.4g} rad/s "
+    method = (f"postures × {K} κ_A from a passive rate of {problem.start_rate:.4g} rad/s "
               f"({len(mids)} postures, {ei.size} edge points)")
     extra_mid = np.empty((0, mids.shape[1]))
     extra_k = np.empty(0)
     if problem.robot.a.size == 1 and feasible:
-        extra_mid, extra_k, size = _splined_1d(problem, mids, np.geomspace(KAPPA_LOW, 1.0,
-                                                                           KAPPAS), top, e)
+        extra_mid, extra_k, size = _splined_1d(problem, mids, ladder, top, e)
         method += f", splined to {size} pairs"
     if feasible == 0:
         raise NoPlanError(
@@ -255,6 +294,10 @@ def search_turning(problem: Problem, options: SearchOptions) -> tuple[list[Final
             "then fixes exceeds its limits); try another goal, wider limits, or a wider search")
     order = np.argsort(ct, kind="stable")
     order = order[np.isfinite(ct[order])][:FINALISTS if not extra_k.size else FINALISTS // 3]
+    if mids.shape[1] > 1 and order.size and REFINE_STARTS:
+        starts = order[:REFINE_STARTS]
+        extra_mid, extra_k = _refine(problem, mids[ci[starts]], ck[starts], ct[starts])
+        method += f", {starts.size} refined by a pattern search"
     fin_mid = np.concatenate([mids[ci[order]], extra_mid])
     fin_k = np.concatenate([ck[order], extra_k])
     ef = problem.ends_turning(fin_mid, fin_k[:, None], table=True)

@@ -1,0 +1,217 @@
+"""Closed loops under model error: the landing controller against the paper's Sec. 4 law and
+feed-forward, on the same cases in one run.
+
+Run: python benchmarks/bench_closed_loop.py [--quick] [--workers N] [--plot FIG.png]
+
+Cases: every goal of a grid over the paper's Fig. 4 (θ_a from 0.3 to 3.0 rad in 8 steps, θ_p
+from −2.8 to 2.8 rad in 7 steps: 56 goals, start (0, 0)) with four model errors each: every
+link's mass +5 % / −5 % / +10 % / −10 % with a passive start error of +0.05 / −0.05 / −0.05 /
++0.05 rad; the same on plans with optimised (bang-bang) profiles; planar_3r on 10 random goals
+(seed 0); the UR5 with its elbow passive (gravity off) on 3 random goals. 1 kHz control,
+zero-order hold, RK4 truth.
+
+A run **lands** when it ends within 0.005 rad of the goal (the passive joint modulo a full
+turn), every joint slower than 0.005 rad/s, and the controller finished no later than 1.5 × the
+plan's total + 1 s. The landing controller's re-plans are simulated with a 50 ms latency; the
+column "landed, wall" also adds every used re-plan's wall time beyond that latency to the
+finish (the arm would have waited for it), so that a slow re-plan on this machine counts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing
+import statistics
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+CASES = [(0.05, 0.05), (-0.05, -0.05), (0.10, -0.05), (-0.10, 0.05)]
+LAWS = ("landing", "feedback", "feedforward")
+TOL = 5e-3
+
+
+@dataclass
+class Run:
+    group: str
+    law: str
+    goal: tuple[float, ...]
+    total: float
+    error: float
+    rate: float
+    finished: float | None
+    wall_delay: float
+    replans: list[tuple[str, float, bool]]
+    seconds: float
+
+    def deadline(self) -> float:
+        return 1.5 * self.total + 1.0
+
+    def within(self) -> bool:
+        return self.error <= TOL
+
+    def landed(self, wall: bool = False) -> bool:
+        end = self.finished
+        if end is None:
+            return False
+        if wall:
+            end += self.wall_delay
+        return self.within() and self.rate <= TOL and end <= self.deadline()
+
+    def lateness(self) -> float:
+        return np.inf if self.finished is None else self.finished - self.total
+
+
+_ROBOTS: dict[str, object] = {}
+
+
+def _robot(name: str):  # noqa: ANN202 - a worker's cache
+    import nonholo
+
+    if name not in _ROBOTS:
+        _ROBOTS[name] = (nonholo.load("ur5", passive="elbow_joint", gravity=False)
+                         if name == "ur5" else nonholo.load(name))
+    return _ROBOTS[name]
+
+
+def _job(args: tuple) -> list[Run]:
+    import nonholo
+    from nonholo.simulate import simulate
+
+    group, robot, start, goal, optimise = args
+    arm = _robot(robot)
+    try:
+        plan = nonholo.plan(arm, start, goal, optimize_profiles=optimise)
+    except nonholo.NoPlanError:
+        return []
+    out = []
+    latency = nonholo.Landing().latency
+    for mass, err in CASES:
+        for law in LAWS:
+            t0 = time.perf_counter()
+            sim = simulate(plan, law, mass_error=mass, passive_error=err)
+            used = [r for r in sim.replans if r.used]
+            out.append(Run(group, law, tuple(goal), plan.durations.total, sim.final_error,
+                           sim.final_rate, sim.finished_at,
+                           sum(max(0.0, r.wall - latency) for r in used),
+                           [(r.kind, r.wall, r.used) for r in sim.replans],
+                           time.perf_counter() - t0))
+    return out
+
+
+def _jobs(quick: bool) -> list[tuple]:
+    ta = np.linspace(0.3, 3.0, 4 if quick else 8)
+    tp = np.linspace(-2.8, 2.8, 3 if quick else 7)
+    grid = [(float(a), float(p)) for a in ta for p in tp]
+    jobs = [("planar_2r cycloid", "planar_2r", (0.0, 0.0), g, False) for g in grid]
+    jobs += [("planar_2r optimised", "planar_2r", (0.0, 0.0), g, True) for g in grid]
+    rng = np.random.default_rng(0)
+    for _ in range(3 if quick else 10):
+        jobs.append(("planar_3r", "planar_3r", (0.0, 0.0, 0.0),
+                     tuple(float(x) for x in rng.uniform(-2.5, 2.5, 3)), False))
+    rng = np.random.default_rng(0)
+    for _ in range(1 if quick else 3):
+        jobs.append(("ur5 (elbow passive)", "ur5", (0.0,) * 6,
+                     tuple(float(x) for x in rng.uniform(-1.5, 1.5, 6)), False))
+    return jobs
+
+
+def _pct(k: int, n: int) -> str:
+    return f"{100.0 * k / n:5.1f} %" if n else "   -  "
+
+
+def _table(runs: list[Run]) -> None:
+    groups = list(dict.fromkeys(r.group for r in runs))
+    head = (f"{'cases':<22}{'controller':<13}{'runs':>5}{'landed':>9}{'landed, wall':>14}"
+            f"{'within 5 mrad':>15}{'error median / p90 / max (rad)':>34}"
+            f"{'final rate max':>16}{'late':>6}{'lateness median / max (s)':>28}")
+    print(head)
+    print("-" * len(head))
+    for g in groups:
+        for law in LAWS:
+            rs = [r for r in runs if r.group == g and r.law == law]
+            if not rs:
+                continue
+            n = len(rs)
+            err = np.array([r.error for r in rs])
+            late = [r.lateness() for r in rs]
+            fin = [x for x in late if np.isfinite(x)]
+            past = sum(1 for r in rs if r.finished is None or r.finished > r.deadline())
+            lateness = (f"{statistics.median(fin):+.2f} / {max(fin):+.2f}" if fin else "-")
+            if len(fin) < n:
+                lateness += f" ({n - len(fin)} never)"
+            print(f"{g:<22}{law:<13}{n:>5}{_pct(sum(r.landed() for r in rs), n):>9}"
+                  f"{_pct(sum(r.landed(True) for r in rs), n):>14}"
+                  f"{_pct(sum(r.within() for r in rs), n):>15}"
+                  f"{np.median(err):>12.2e} / {np.percentile(err, 90):.2e} / {err.max():.2e}"
+                  f"{max(r.rate for r in rs):>16.2e}{past:>6}{lateness:>28}")
+        print()
+
+
+def _replan_table(runs: list[Run]) -> None:
+    print("Re-plans of the landing controller (wall time on this machine; control period "
+          "1 ms, latency simulated 50 ms):")
+    print(f"{'cases':<22}{'kind':<12}{'count':>6}{'used':>6}{'median (ms)':>13}"
+          f"{'worst (ms)':>12}{'within 50 ms':>14}")
+    for g in dict.fromkeys(r.group for r in runs):
+        rs = [r for r in runs if r.group == g and r.law == "landing"]
+        for kind in ("start", "identified", "swing c", "correction"):
+            w = [wall for r in rs for k, wall, _ in r.replans if k == kind]
+            u = sum(1 for r in rs for k, _, used in r.replans if k == kind and used)
+            if not w:
+                continue
+            w_ms = np.array(w) * 1e3
+            print(f"{g:<22}{kind:<12}{len(w):>6}{u:>6}{np.median(w_ms):>13.1f}"
+                  f"{w_ms.max():>12.1f}{_pct(int((w_ms <= 50).sum()), len(w)):>14}")
+    print()
+
+
+def _plot(path: str) -> None:
+    import nonholo
+    from nonholo.plots import figure_tracking_error, save
+    from nonholo.simulate import simulate
+
+    arm = nonholo.load("planar_2r")
+    goal = (float(np.linspace(0.3, 3.0, 8)[3]), -2.8)
+    plan = nonholo.plan(arm, [0, 0], goal)
+    curves, marks = {}, []
+    for law in LAWS:
+        sim = simulate(plan, law, mass_error=0.1, passive_error=-0.05)
+        curves[law] = (sim.samples.t, sim.e_p)
+        if law == "landing":
+            marks = [(r.t, r.kind) for r in sim.replans if r.used]
+    fig = figure_tracking_error(curves, marks=marks,
+                                title=f"e_p, goal ({goal[0]:.2f}, {goal[1]:.2f}), mass +10 %, "
+                                      "start -0.05 rad")
+    print(f"wrote {save(fig, path)} (e_p against time, re-plans marked)")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="a few goals of each kind")
+    ap.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    ap.add_argument("--plot", default="closed_loop_ep.png", metavar="FIG",
+                    help="the e_p figure (default closed_loop_ep.png)")
+    args = ap.parse_args()
+    jobs = _jobs(args.quick)
+    t0 = time.perf_counter()
+    runs: list[Run] = []
+    with multiprocessing.get_context("spawn").Pool(args.workers) as pool:
+        for k, out in enumerate(pool.imap_unordered(_job, jobs), 1):
+            runs += out
+            print(f"\r{k}/{len(jobs)} plans simulated ({time.perf_counter() - t0:.0f} s)",
+                  end="", flush=True)
+    print(f"\n{len(runs)} simulations in {time.perf_counter() - t0:.0f} s with {args.workers} "
+          "processes\n")
+    _table(runs)
+    _replan_table(runs)
+    sims = {law: [r.seconds for r in runs if r.law == law] for law in LAWS}
+    print("simulation wall time per run, median: " + ", ".join(
+        f"{law} {statistics.median(v):.2f} s" for law, v in sims.items() if v))
+    if args.plot:
+        _plot(args.plot)
+
+
+if __name__ == "__main__":
+    main()

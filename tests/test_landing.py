@@ -1,0 +1,149 @@
+"""The landing controller (re-plans from the measured state, online identification, Swing C,
+corrections) against the paper's Sec. 4 law, on the paper's arm and planar_3r, with cycloid and
+optimised plans; the robust choice of the posture; the simulator's reports and the CLI."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import nonholo
+from nonholo.cli import main
+from nonholo.constants import TWO_PI
+from nonholo.feedback import REPLAN_KINDS, Landing
+from nonholo.simulate import simulate
+
+TOL = 5e-3  # rad and rad/s: the bar of a landing
+
+
+def landed(sim: nonholo.Simulation, plan: nonholo.Plan) -> bool:
+    """Within 5 mrad of the goal (passive modulo 2π), slower than 5 mrad/s, finished no later
+    than 1.5 × the plan's total + 1 s."""
+    return (sim.final_error <= TOL and sim.final_rate <= TOL and sim.finished_at is not None
+            and sim.finished_at <= 1.5 * plan.durations.total + 1.0)
+
+
+@pytest.fixture(scope="module")
+def arm() -> nonholo.UnderactuatedRobot:
+    return nonholo.load("planar_2r")
+
+
+# Goals of the Fig. 4 grid and model errors (mass error, passive start error).
+CASES = [((1.07, -0.93), 0.05, 0.05), ((2.23, 1.87), -0.10, 0.05), ((0.69, 2.8), 0.10, -0.05),
+         ((3.0, -0.93), -0.05, -0.05)]
+
+
+@pytest.mark.parametrize("goal, mass, start", CASES)
+def test_landing_lands_where_sec4_does_not(arm, goal, mass, start):
+    plan = nonholo.plan(arm, [0, 0], goal)
+    sim = simulate(plan, mass_error=mass, passive_error=start)  # the default: landing
+    assert landed(sim, plan), (sim.final_error, sim.final_rate, sim.finished_at)
+    # the passive joint is at the goal, modulo a turn
+    err = (sim.samples.q[-1, arm.p] - goal[1] + np.pi) % TWO_PI - np.pi
+    assert abs(err) <= TOL
+    paper = simulate(plan, "feedback", mass_error=mass, passive_error=start)
+    assert not landed(paper, plan)
+    assert paper.final_error > 10 * sim.final_error
+
+
+def test_replans_are_reported_with_their_wall_times(arm):
+    plan = nonholo.plan(arm, [0, 0], (1.07, -0.93))
+    sim = simulate(plan, mass_error=0.05, passive_error=0.05)
+    kinds = [r.kind for r in sim.replans]
+    assert kinds[0] == "start" and "identified" in kinds
+    assert all(k in REPLAN_KINDS for k in kinds)
+    assert all(r.wall > 0 for r in sim.replans)
+    assert all(0 <= r.t <= sim.samples.t[-1] for r in sim.replans)
+    # the re-plan at the end of Swing A (identification, Swing B re-integrated) is cheap
+    ident = [r for r in sim.replans if r.kind == "identified"]
+    assert min(r.wall for r in ident) < 0.5
+
+
+def test_a_plan_without_errors_runs_as_planned(arm):
+    """No error and no uncertainty to plan for: no re-plan at the start, the plan's own
+    timing, and it lands. With the default uncertainty the start is re-planned robustly."""
+    plan = nonholo.plan(arm, [0, 0], (1.07, -0.93))
+    sim = simulate(plan, landing=Landing(uncertainty=None))
+    assert "start" not in [r.kind for r in sim.replans]
+    assert sim.finished_at == pytest.approx(plan.durations.total, abs=0.01)
+    assert sim.final_error < 1e-3
+    robust = simulate(plan)
+    assert robust.replans[0].kind == "start" and robust.replans[0].used
+    assert robust.final_error < 1e-3
+
+
+def test_without_identification_the_model_error_is_left(arm):
+    """Identification is what removes the model error: off, the landing is coarser."""
+    plan = nonholo.plan(arm, [0, 0], (2.23, 1.87))
+    with_id = simulate(plan, mass_error=-0.1, passive_error=0.05)
+    without = simulate(plan, mass_error=-0.1, passive_error=0.05,
+                       landing=Landing(identify=False, max_corrections=0))
+    assert with_id.final_error < 1e-3
+    assert without.final_error > 5 * with_id.final_error
+
+
+def test_landing_on_planar_3r():
+    arm3 = nonholo.load("planar_3r")
+    plan = nonholo.plan(arm3, np.zeros(3), [-2.42, 1.57, 2.06])
+    sim = simulate(plan, mass_error=-0.1, passive_error=0.05)
+    assert landed(sim, plan), (sim.final_error, sim.final_rate, sim.finished_at)
+
+
+def test_landing_on_an_optimised_plan(arm):
+    plan = nonholo.plan(arm, [0, 0], (2.23, 1.87), optimize_profiles=True)
+    assert plan.swing_a.profile.name != "cycloid"
+    sim = simulate(plan, mass_error=0.1, passive_error=-0.05)
+    assert landed(sim, plan), (sim.final_error, sim.final_rate, sim.finished_at)
+
+
+def test_a_robust_plan_is_no_worse_in_its_worst_case(arm):
+    """The robust posture's worst time over the models is at most the nominal optimum's
+    (evaluated the same way), and the plan is exact on the nominal model."""
+    from nonholo.problem import Problem
+    from nonholo.robust import Uncertainty, worst_case
+    from nonholo.search import Found
+
+    u = Uncertainty(mass=(-0.1, 0.1))
+    goal = (1.65, -2.8)
+    nominal = nonholo.plan(arm, [0, 0], goal)
+    robust = nonholo.plan(arm, [0, 0], goal, uncertainty=u)
+    assert robust.check.defect <= 1e-6
+    problem = Problem(arm, nominal.start, nominal.goal, nominal.constraints)
+
+    def worst(p: nonholo.Plan) -> float:
+        conn = nonholo.connection.connect(
+            np.array([p.theta_pA]), np.array([p.path_a.dtheta[0, -1]]),
+            np.array([p.theta_pB]), np.array([p.path_b.dtheta[0, 0]]),
+            np.array([p.kappa_a]), np.array([np.inf]))
+        return worst_case(problem, Found(p.intermediate, conn, p.path_a, p.path_b,
+                                         problem.profiles, p.search, p.intermediate[None]), u)
+
+    assert worst(robust) <= worst(nominal) + 1e-6
+    with pytest.raises(nonholo.InputError):
+        nonholo.Uncertainty(mass=(-1.5,))
+
+
+def test_landing_settings_and_start_phase_are_checked(arm):
+    plan = nonholo.plan(arm, [0, 0], (1.07, -0.93))
+    with pytest.raises(nonholo.InputError, match="tolerance"):
+        Landing(tolerance=0.0)
+    with pytest.raises(nonholo.InputError, match="start_phase"):
+        simulate(plan, start_phase="b")
+    with pytest.raises(nonholo.InputError, match="unknown controller"):
+        simulate(plan, "pid")
+
+
+def test_cli_simulate_defaults_to_landing(capsys):
+    code = main(["simulate", "--robot", "planar_2r", "--start", "0", "0", "--goal", "1.07",
+                 "-0.93", "--mass-error", "0.05", "--passive-error", "0.05", "--json"])
+    assert code == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["controller"] == "landing"
+    assert out["final_error"] <= TOL and out["final_rate"] <= TOL
+    assert out["replans"] and out["replans"][0]["kind"] == "start"
+    code = main(["simulate", "--robot", "planar_2r", "--start", "0", "0", "--goal", "1.07",
+                 "-0.93", "--mass-error", "0.05"])
+    text = capsys.readouterr().out
+    assert code == 0 and "re-plans:" in text and "landing on planar_2r" in text

@@ -424,6 +424,8 @@ class Landing:
             re-planned before it begins for the least worst-case time over them (even from
             the plan's own start; the nominal plan where no robust one exists). None:
             re-planned only from a start off the plan's, for the least nominal time.
+        robust_factor: The robust plan is taken while its worst time over the uncertainty
+            is at most this multiple of the nominal plan's time.
         identify: Identify the inertial parameters from the swings before Swing B
             (:class:`~nonholo.identify.InertialFit`) and go on with the identified model.
         passive_weight, ridge: The fit's settings (see :class:`~nonholo.identify.InertialFit`).
@@ -446,6 +448,7 @@ class Landing:
     start_tolerance: float = 1e-4
     latency: float = 0.05
     uncertainty: Uncertainty | None = Uncertainty()
+    robust_factor: float = 1.5
     identify: bool = True
     passive_weight: float = 100.0
     ridge: float = 1e-6
@@ -459,7 +462,7 @@ class Landing:
 
     def __post_init__(self) -> None:
         for name in ("tolerance", "rate_tolerance", "start_tolerance", "passive_weight",
-                     "kappa_tolerance", "max_correction_time"):
+                     "kappa_tolerance", "max_correction_time", "robust_factor"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
                 raise InputError(f"Landing.{name} must be a positive number, got {v!r}")
@@ -620,11 +623,15 @@ class LandingController:
         start = theta.copy()
         if turning:
             start[r.p] += rate * cfg.latency
-        new, wall = self._replan("start", t, start, rate if turning else 0.0,
-                                 uncertainty=cfg.uncertainty if robust else None)
-        if new is None and robust:  # no robust plan: the nominal one
-            new, more = self._replan("start", t, start, 0.0)
+        new, wall = self._replan("start", t, start, rate if turning else 0.0)
+        if robust:
+            # The robust plan, unless its worst case costs more than robust_factor × the
+            # nominal plan's time (then the nominal one, and Swing C if the arm misses).
+            safe, more = self._replan("start", t, start, 0.0, uncertainty=cfg.uncertainty)
             wall += more
+            if safe is not None and (new is None or safe.search.worst_total
+                                     <= cfg.robust_factor * new.durations.total):
+                new = safe
         used = new is not None
         self.replans.append(Replan(t, "start", wall, cfg.latency + new.durations.total
                                    if new is not None else np.inf, used))

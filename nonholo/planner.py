@@ -161,9 +161,9 @@ def plan(
 
     if uncertainty is not None and not isinstance(uncertainty, Uncertainty):
         raise InputError(f"uncertainty must be a nonholo.Uncertainty, got {uncertainty!r}")
-    if uncertainty is not None and (start_rate or family is not None or options.mode != "fast"):
-        raise InputError("a robust plan (uncertainty) starts from rest with the given profiles "
-                         "and the fast search: drop start_rate, optimize_profiles or mode='grid'")
+    if uncertainty is not None and (start_rate or options.mode != "fast"):
+        raise InputError("a robust plan (uncertainty) starts from rest, with the fast search: "
+                         "drop start_rate or mode='grid'")
     if start_rate:
         if family is not None:
             raise InputError("optimize_profiles is not available from a turning passive joint "
@@ -174,14 +174,24 @@ def plan(
         return plan_turning(problem, options, verify, float(replay_rate))
     problem = problem_with(profiles)
     cycloid = problem_with((CYCLOID, CYCLOID)) if family is not None else None
-    found = (robust_search(problem, options, uncertainty) if uncertainty is not None
-             else search(problem, options, family, cycloid))
+    found = (robust_search(problem, options, uncertainty, _variants(family))
+             if uncertainty is not None else search(problem, options, family, cycloid))
     result = build_plan(problem, found.mid, found.conn, found.path_a, found.path_b,
                         found.report, found.profiles)
     result = finished(result, problem)
     if result.durations.total > SLOW:
         log.warning("the plan takes %.4g s: %s", result.durations.total, slow_reason(result))
     return verified(result, problem, found, float(replay_rate)) if verify else result
+
+
+def _variants(family: type | None) -> list[tuple[Profile, Profile]] | None:
+    """The profile pairs a robust search ranks for an optimised family (its coarse grid and
+    the cycloid), or None."""
+    from .search import _family_grid
+
+    if family is None or family is Cycloid:
+        return None
+    return [(p, p) for p in _family_grid(family)]
 
 
 def _check_start_rate(cons: ConstraintSet, rate: float) -> None:
@@ -251,8 +261,11 @@ def replan(plan: Plan, start: Any, *, start_rate: float = 0.0,
         _check_start_rate(cons, float(start_rate))
         problem.start_rate = float(start_rate)
         return plan_turning(problem, options, verify, replay_rate)
-    found = (robust_search(problem, options, uncertainty) if uncertainty is not None
-             else search(problem, options))
+    family = type(plan.swing_a.profile)
+    found = (robust_search(problem, options, uncertainty,
+                           None if family is Cycloid else
+                           [problem.profiles, *_variants(family)])
+             if uncertainty is not None else search(problem, options))
     result = finished(build_plan(problem, found.mid, found.conn, found.path_a, found.path_b,
                                  found.report, found.profiles), problem)
     return verified(result, problem, found, replay_rate) if verify else result

@@ -34,6 +34,7 @@ from .constraints import ConstraintSet
 from .errors import InputError, NoPlanError
 from .model import UnderactuatedRobot, perturbed
 from .problem import Ends, Problem
+from .profiles import Profile
 from .search import (_DENSITY, _NODE_STEP, Found, SearchOptions, SearchReport,
                      _local_minima, _sobol_candidates, splined_ends)
 
@@ -42,6 +43,8 @@ from .search import (_DENSITY, _NODE_STEP, Found, SearchOptions, SearchReport,
 MINIMA = 4
 #: Several active joints: the best Sobol candidates integrated in full.
 FINALISTS = 12
+#: One active joint with profile variants: the best pairings whose minima are integrated.
+PAIRINGS = 3
 
 
 @dataclass(frozen=True)
@@ -121,10 +124,13 @@ def _tuple(e: Ends) -> tuple[np.ndarray, ...]:
             e.inside)
 
 
-def robust_search(problem: Problem, options: SearchOptions, uncertainty: Uncertainty
-                  ) -> Found:
+def robust_search(problem: Problem, options: SearchOptions, uncertainty: Uncertainty,
+                  variants: list[tuple[Profile, Profile]] | None = None) -> Found:
     """The posture (and κ_A) with the least worst-case time over the nominal model and those
     of ``uncertainty`` (see the module). The plan is built on the nominal model.
+
+    ``variants`` (one active joint): (Swing A, Swing B) profile pairs whose every pairing
+    (Swing A of one, Swing B of another) is ranked too, as the profiles' optimisation does.
 
     Raises:
         NoPlanError: no posture can be joined on every model.
@@ -134,7 +140,9 @@ def robust_search(problem: Problem, options: SearchOptions, uncertainty: Uncerta
     for p in problems[1:]:
         p.ranking = problem.ranking
     x0 = float(problem.start_a[0])
+    chosen = problem.profiles
     if r.a.size == 1:
+        pairs = variants or [problem.profiles]
         lo, hi = r.lower[r.a][0], r.upper[r.a][0]
         a, b = max(-options.span, lo - x0), min(options.span, hi - x0)
         m = max(4, int(np.ceil((b - a) / _NODE_STEP)))
@@ -142,52 +150,83 @@ def robust_search(problem: Problem, options: SearchOptions, uncertainty: Uncerta
         k = np.arange(np.ceil(a / options.step * _DENSITY),
                       np.floor(b / options.step * _DENSITY) + 1)
         fine = k[k != 0] * (options.step / _DENSITY)
-        pa, pb = problem.profiles
         ends = []
         for p in problems:
-            (e,) = p.ends_many([(x0 + nodes[:, None], pa, pb)], coarse=True, cache=p is problem)
-            sp = splined_ends(p, e, nodes, fine, pa, pb)
-            ends.append((sp.theta_pA, sp.rate_pA, sp.kappa_a, sp.theta_pB, sp.rate_pB,
-                         sp.kappa_b, (sp.inside_a > 1 - 1e-9) & (sp.inside_b > 1 - 1e-9)))
-        ranked = _worst(problem, ends)
-        picks = []
-        for i in _local_minima(ranked.worst)[:MINIMA]:
-            picks += [j for j in (i - 1, i, i + 1) if 0 <= j < fine.size]
-        cands = x0 + fine[np.unique(picks)][:, None]
-        size = fine.size
+            sps = [splined_ends(p, e, nodes, fine, pa, pb) for e, (pa, pb) in zip(
+                p.ends_many([(x0 + nodes[:, None], pa, pb) for pa, pb in pairs], coarse=True,
+                            cache=p is problem), pairs)]
+            A = [np.stack([getattr(sp, f) for sp in sps])[:, None] for f in
+                 ("theta_pA", "rate_pA", "kappa_a", "inside_a")]
+            B = [np.stack([getattr(sp, f) for sp in sps])[None] for f in
+                 ("theta_pB", "rate_pB", "kappa_b", "inside_b")]
+            ends.append((A[0], A[1], A[2], B[0], B[1], B[2], (A[3] > 1 - 1e-9) & (B[3] > 1 - 1e-9)))
+        ranked = _worst(problem, ends)  # (G_A, G_B, F): Swing A of pair i with B of pair j
+        best = ranked.worst.min(axis=2)
+        picks: dict[tuple[int, int], list[int]] = {}
+        for flat in np.argsort(best, axis=None, kind="stable")[:PAIRINGS]:
+            ga, gb = np.unravel_index(int(flat), best.shape)
+            if not np.isfinite(best[ga, gb]):
+                continue
+            row = picks.setdefault((int(ga), int(gb)), [])
+            for i in _local_minima(ranked.worst[ga, gb])[:MINIMA]:
+                row += [j for j in (i - 1, i, i + 1) if 0 <= j < fine.size]
+        size = fine.size * len(pairs) ** 2
         method = (f"robust over {len(problems)} models: ±{options.span:.4g} rad, RK4 "
-                  f"{options.steps_for(1)} at {_NODE_STEP:.4g} rad splined to {size} postures")
-    else:
-        sobol = _sobol_candidates(problem, options.candidates, options.span, options.seed)
-        ranked = _worst(problem, [_tuple(p.ends(sobol, coarse=True, cache=p is problem))
-                                  for p in problems])
-        order = np.argsort(ranked.worst, kind="stable")
-        cands = sobol[order[np.isfinite(ranked.worst[order])][:FINALISTS]]
-        size = len(sobol)
-        method = (f"robust over {len(problems)} models: sobol {options.candidates} in "
-                  f"±{options.span:.4g} rad (seed {options.seed})")
+                  f"{options.steps_for(1)} at {_NODE_STEP:.4g} rad splined to {fine.size} "
+                  f"postures" + (f" × {len(pairs) ** 2} profile pairings" if variants else ""))
+        feasible = int(np.isfinite(ranked.worst).sum())
+        best_found: tuple[float, Found | None] = (np.inf, None)
+        for (ga, gb), row in picks.items():
+            prof = (pairs[ga][0], pairs[gb][1])
+            cands = x0 + fine[np.unique(row)][:, None]
+            f = _finalists(problem, problems, cands, prof, method, size, feasible,
+                           float(np.min(ranked.worst)))
+            if f is not None and f[0] < best_found[0]:
+                best_found = f
+        if best_found[1] is None:
+            raise NoPlanError(
+                f"no intermediate posture ({method}) can be joined to the goal on every model "
+                f"of the uncertainty {uncertainty}: try a smaller uncertainty or another goal")
+        return best_found[1]
+    sobol = _sobol_candidates(problem, options.candidates, options.span, options.seed)
+    ranked = _worst(problem, [_tuple(p.ends(sobol, coarse=True, cache=p is problem))
+                              for p in problems])
+    order = np.argsort(ranked.worst, kind="stable")
+    cands = sobol[order[np.isfinite(ranked.worst[order])][:FINALISTS]]
+    size = len(sobol)
+    method = (f"robust over {len(problems)} models: sobol {options.candidates} in "
+              f"±{options.span:.4g} rad (seed {options.seed})")
     feasible = int(np.isfinite(ranked.worst).sum())
-    if feasible == 0 or cands.size == 0:
+    f = _finalists(problem, problems, cands, chosen, method, size, feasible,
+                   float(np.min(ranked.worst))) if cands.size else None
+    if f is None:
         raise NoPlanError(
             f"no intermediate posture ({method}) can be joined to the goal on every model of "
             f"the uncertainty {uncertainty}: try a smaller uncertainty or another goal")
-    full = [p.ends(cands, table=p is problem) for p in problems]
+    return f[1]
+
+
+def _finalists(problem: Problem, problems: list[Problem], cands: np.ndarray,
+               profiles: tuple[Profile, Profile], method: str, size: int, feasible: int,
+               ranked_best: float) -> tuple[float, Found] | None:
+    """The candidates integrated in full on every model with ``profiles``: the best one's
+    worst time and its answer (on the nominal model), or None where none can be joined."""
+    full = [p.ends_many([(cands, *profiles)], table=p is problem)[0] for p in problems]
     final = _worst(problem, [_tuple(e) for e in full])
     i = int(np.argmin(final.worst))
     if not np.isfinite(final.worst[i]):
-        raise NoPlanError(
-            f"the postures the robust search ranked ({method}) cannot be joined on every model "
-            "when integrated accurately; try a smaller uncertainty or another goal")
+        return None
     e = full[0]
-    conn = problem.connect(dataclasses.replace(
-        e, kappa_a_max=np.minimum(e.kappa_a_max, final.kappa_a)))
-    conn = take(conn, i)
+    conn = take(problem.connect(dataclasses.replace(
+        e, kappa_a_max=np.minimum(e.kappa_a_max, final.kappa_a))), i)
+    if not bool(conn.ok[0]):
+        return None
     report = SearchReport(method=method, candidates=size, feasible=feasible,
-                          best_grid_total=float(np.min(ranked.worst)),
-                          refined_total=float(conn.total[0]),
-                          evaluations=sum(p.evaluations for p in problems))
-    return Found(cands[i], conn, e.path_a.rows(slice(i, i + 1)), e.path_b.rows(slice(i, i + 1)),
-                 problem.profiles, report, cands)
+                          best_grid_total=ranked_best, refined_total=float(conn.total[0]),
+                          evaluations=sum(p.evaluations for p in problems),
+                          worst_total=float(final.worst[i]))
+    return float(final.worst[i]), Found(cands[i], conn, e.path_a.rows(slice(i, i + 1)),
+                                        e.path_b.rows(slice(i, i + 1)), profiles, report, cands)
 
 
 def worst_case(problem: Problem, found: Found, uncertainty: Uncertainty) -> float:

@@ -114,6 +114,8 @@ class SearchReport:
     best_grid_total: float  # s, best candidate before refinement (predicted, one joint)
     refined_total: float  # s
     evaluations: int  # Eq. 8 evaluations (items), search and refinement
+    #: A robust search's worst time over its models (s), NaN for the others.
+    worst_total: float = float("nan")
 
 
 @dataclass(frozen=True)

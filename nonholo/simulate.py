@@ -15,7 +15,7 @@ import numpy as np
 from .constants import TWO_PI
 from .errors import InputError
 from .feedback import Controller, Gains, Landing, LandingController, Replan
-from .model import UnderactuatedRobot, perturbed
+from .model import perturbed
 from .replay import simulate_open_loop, torque_splines
 from .results import Plan, Samples
 
@@ -137,7 +137,7 @@ def simulate(
     else:
         ctrl = Controller(plan, controller, gains, start_phase)
     rng = np.random.default_rng(seed)
-    n, p = model_robot.n, model_robot.p
+    p = model_robot.p
     if start_phase == "b":
         t_b = plan.durations.swing_a + plan.durations.free
         ref = plan.sample(t_b)

@@ -478,6 +478,11 @@ class Landing:
                 raise InputError(f"Landing.{name} must be a whole number >= 0, got {v!r}")
 
 
+#: After Swing B the landing is judged once the active joints are slower than this fraction
+#: of the rate tolerance, or this long (s) after the swing's end.
+SETTLED = 0.1
+SETTLE_TIME = 0.25
+
 #: Kinds of :class:`Replan`.
 REPLAN_KINDS = ("start", "identified", "swing c", "correction")
 
@@ -522,8 +527,9 @@ class LandingController:
        sooner, or the wait is impossible (the passive joint turning the wrong way, or a κ_B
        beyond Swing B's limits). Swing C runs as a plan of its own, and at its end step 2
        applies again.
-    4. After Swing B, when the arm has not landed (:class:`Landing` tolerances): a corrective
-       motion planned from the measured state, at most ``max_corrections`` times.
+    4. After Swing B, once the active joints have settled, when the arm has not landed
+       (:class:`Landing` tolerances): a corrective motion planned from the measured state, at
+       most ``max_corrections`` times.
 
     ``replans`` lists every re-plan with its wall time. The controller knows only its model
     (the plan's robot, then the identified one), never the true robot.
@@ -551,6 +557,7 @@ class LandingController:
         self.done = False
         self._started = False
         self._waiting = False
+        self._b_done: float | None = None
         self._prev: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None
 
     # The state the simulation records, from the swing in progress.
@@ -683,6 +690,12 @@ class LandingController:
     def _after_b(self, t: float, theta: np.ndarray, dtheta: np.ndarray) -> bool:
         """Swing B is over: landed, or a corrective motion. True when one was taken up."""
         r, cfg = self.robot, self.settings
+        if self._b_done is None:
+            self._b_done = t
+        if (float(np.abs(dtheta[r.a]).max()) > SETTLED * cfg.rate_tolerance
+                and t - self._b_done < SETTLE_TIME):
+            return False  # the active joints still come to rest: judge the settled state
+        self._b_done = None
         err = theta - self.plan.goal
         if self.wrap:
             err[r.p] = (err[r.p] + np.pi) % TWO_PI - np.pi

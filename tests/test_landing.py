@@ -147,3 +147,42 @@ def test_cli_simulate_defaults_to_landing(capsys):
                  "-0.93", "--mass-error", "0.05"])
     text = capsys.readouterr().out
     assert code == 0 and "re-plans:" in text and "landing on planar_2r" in text
+
+
+def test_cli_simulate_plots_e_p_with_the_replans(tmp_path, capsys):
+    pytest.importorskip("matplotlib")
+    fig = tmp_path / "ep.png"
+    code = main(["simulate", "--robot", "planar_2r", "--start", "0", "0", "--goal", "1.07",
+                 "-0.93", "--mass-error", "0.05", "--plot", str(fig)])
+    assert code == 0 and fig.stat().st_size > 1000
+    assert f"wrote {fig}" in capsys.readouterr().out
+    code = main(["simulate", "--robot", "planar_2r", "--start", "0", "0", "--goal", "1.07",
+                 "-0.93", "--plot", str(tmp_path / "ep.txt")])
+    err = capsys.readouterr().err
+    assert code == 2 and ".png" in err and len(err.strip().splitlines()) == 1
+
+
+def test_tracking_figure_marks_each_instant_once():
+    pytest.importorskip("matplotlib")
+    from nonholo.plots import figure_tracking_error
+
+    t = np.linspace(0, 1, 11)
+    fig = figure_tracking_error({"landing": (t, 0.01 * t)},
+                                marks=[(0.0, "start"), (0.5, "identified"), (0.5, "swing c")])
+    ax = fig.axes[0]
+    assert len(ax.lines) == 1 + 1 + 2  # the curve, the zero line, one line per instant
+    labels = [a.get_text() for a in ax.texts]
+    assert labels == ["start", "identified, swing c"]
+
+
+def test_cli_plans_robustly(capsys):
+    code = main(["plan", "--robot", "planar_2r", "--start", "0", "0", "--goal", "1.65", "-2.8",
+                 "--robust", "0.1", "--json"])
+    assert code == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["search"]["method"].startswith("robust over 3 models")
+    assert out["check"]["defect"] <= 1e-6
+    code = main(["plan", "--robot", "planar_2r", "--start", "0", "0", "--goal", "1.65", "-2.8",
+                 "--robust", "2"])
+    err = capsys.readouterr().err
+    assert code == 2 and "--robust" in err

@@ -176,7 +176,7 @@ def _plot(path: str) -> None:
     goal = (float(np.linspace(0.3, 3.0, 8)[3]), -2.8)
     plan = nonholo.plan(arm, [0, 0], goal)
     curves, marks = {}, []
-    for law in LAWS:
+    for law in ("landing", "feedback"):  # feed-forward's error (radians) would hide both
         sim = simulate(plan, law, mass_error=0.1, passive_error=-0.05)
         curves[law] = (sim.samples.t, sim.e_p)
         if law == "landing":
@@ -193,7 +193,11 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2, help="processes (default 2)")
     ap.add_argument("--plot", default="closed_loop_ep.png", metavar="FIG",
                     help="the e_p figure (default closed_loop_ep.png)")
+    ap.add_argument("--plot-only", action="store_true", help="only write the figure")
     args = ap.parse_args()
+    if args.plot_only:
+        _plot(args.plot)
+        return
     jobs = _jobs(args.quick)
     t0 = time.perf_counter()
     runs: list[Run] = []

@@ -466,6 +466,9 @@ class Landing:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
                 raise InputError(f"Landing.{name} must be a positive number, got {v!r}")
+        if self.uncertainty is not None and not isinstance(self.uncertainty, Uncertainty):
+            raise InputError(f"Landing.uncertainty must be a nonholo.Uncertainty or None, got "
+                             f"{self.uncertainty!r}")
         if not (isinstance(self.limit_margin, (int, float)) and 0 <= self.limit_margin < 1):
             raise InputError(f"Landing.limit_margin must be in [0, 1), got {self.limit_margin!r}")
         for name in ("latency", "ridge", "wait_margin", "min_free"):

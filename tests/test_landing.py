@@ -129,6 +129,10 @@ def test_landing_settings_and_start_phase_are_checked(arm):
     plan = nonholo.plan(arm, [0, 0], (1.07, -0.93))
     with pytest.raises(nonholo.InputError, match="tolerance"):
         Landing(tolerance=0.0)
+    with pytest.raises(nonholo.InputError, match="uncertainty"):
+        Landing(uncertainty=0.1)
+    with pytest.raises(nonholo.InputError, match="limit_margin"):
+        Landing(limit_margin=1.0)
     with pytest.raises(nonholo.InputError, match="start_phase"):
         simulate(plan, start_phase="b")
     with pytest.raises(nonholo.InputError, match="unknown controller"):

@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 
 from .errors import InputError
-from .integrate import PassivePath, QuinticSpline
+from .integrate import PassivePath, QuinticSpline, _as_batch, integrate_swing
 from .model import UnderactuatedRobot
 from .constants import TWO_PI
 from .results import Phase, Plan
@@ -595,16 +595,22 @@ class LandingController:
 
         return SearchOptions(min_free=self.settings.min_free)
 
-    def _replan(self, kind: str, t: float, start: np.ndarray, rate: float,
+    def _replan(self, theta: np.ndarray, rate: float, active: np.ndarray | None = None,
                 goal: np.ndarray | None = None, uncertainty: Uncertainty | None = None
                 ) -> tuple[Plan | None, float]:
-        """A plan of the current request from ``start`` (the passive joint turning at
-        ``rate``) on the current model; (None, wall) when there is none."""
+        """A plan of the current request on the current model from the measured ``theta``
+        with the active joints at ``active`` (default as measured) and the passive joint
+        turning at ``rate``, from the angle it will have when the plan starts (``latency``
+        later); (None, wall) when there is none."""
         import time
 
         from .errors import NoPlanError
         from .planner import replan
 
+        start = np.array(theta, dtype=float)
+        if active is not None:
+            start[self.robot.a] = active
+        start[self.robot.p] += rate * self.settings.latency
         began = time.perf_counter()
         try:
             new = replan(self.inner.plan, start, start_rate=rate, robot=self.robot, goal=goal,
@@ -630,14 +636,11 @@ class LandingController:
         if (float(np.abs(theta - p.start).max()) <= cfg.start_tolerance and not turning
                 and not robust):
             return
-        start = theta.copy()
-        if turning:
-            start[r.p] += rate * cfg.latency
-        new, wall = self._replan("start", t, start, rate if turning else 0.0)
+        new, wall = self._replan(theta, rate if turning else 0.0)
         if robust:
             # The robust plan, unless its worst case costs more than robust_factor × the
             # nominal plan's time (then the nominal one, and Swing C if the arm misses).
-            safe, more = self._replan("start", t, start, 0.0, uncertainty=cfg.uncertainty)
+            safe, more = self._replan(theta, 0.0, uncertainty=cfg.uncertainty)
             wall += more
             if safe is not None and (new is None or safe.search.worst_total
                                      <= cfg.robust_factor * new.durations.total):
@@ -654,7 +657,6 @@ class LandingController:
         import time
 
         from .constraints import ConstraintSet, Resolution
-        from .integrate import integrate_swing
 
         cfg, cur = self.settings, self.inner.plan
         began = time.perf_counter()
@@ -664,9 +666,7 @@ class LandingController:
         tab = integrate_swing(r, cur.swing_b, cur.goal[r.p], backward=True,
                               integrator=cur.integrator)
         cons = ConstraintSet(r, tuple(self.plan.constraints.items))  # the true limits
-        sw = cur.swing_b
-        kb_max = float(cons.swing_kappa(type(sw)(sw.start[None], sw.end[None], sw.profile),
-                                        tab, "b", Resolution.FINE)[0])
+        kb_max = float(cons.swing_kappa(_as_batch(cur.swing_b), tab, "b", Resolution.FINE)[0])
         rate = float(dtheta[r.p])
         wait = self.inner.adopt(dataclasses.replace(cur, robot=r, path_b=tab,
                                                     constraints=cons), float(theta[r.p]), rate)
@@ -677,10 +677,7 @@ class LandingController:
         self.replans.append(Replan(t, "identified", time.perf_counter() - began, t_wait, True))
         if self.swing_c >= cfg.max_swing_c or (np.isfinite(t_wait) and wait <= cfg.wait_margin):
             return False
-        start = theta.copy()
-        start[r.a] = cur.intermediate
-        start[r.p] += rate * cfg.latency
-        new, wall = self._replan("swing c", t, start, rate)
+        new, wall = self._replan(theta, rate, active=cur.intermediate)
         t_c = cfg.latency + new.durations.total if new is not None else np.inf
         take = new is not None and t_c + cfg.wait_margin < t_wait
         self.replans.append(Replan(t, "swing c", wall, t_c, take))
@@ -712,11 +709,7 @@ class LandingController:
         self.corrections += 1
         rate = float(dtheta[r.p])
         turning = abs(rate) > cfg.rate_tolerance
-        start = theta.copy()
-        start[r.a] = self.plan.goal[r.a]
-        if turning:
-            start[r.p] += rate * cfg.latency
-        new, wall = self._replan("correction", t, start, rate if turning else 0.0,
+        new, wall = self._replan(theta, rate if turning else 0.0, active=self.plan.goal[r.a],
                                  goal=self.plan.goal)
         ok = new is not None and new.durations.total <= cfg.max_correction_time
         self.replans.append(Replan(t, "correction", wall, cfg.latency + new.durations.total

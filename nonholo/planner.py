@@ -9,6 +9,7 @@ against an independent simulation (:mod:`nonholo.check`).
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from collections.abc import Iterable
 from typing import Any
@@ -25,7 +26,7 @@ from .model import UnderactuatedRobot
 from .problem import Problem, SwingACache
 from .profiles import CYCLOID, BangBang, Cycloid, Profile, Trapezoid
 from .results import Plan, build_plan
-from .search import SearchOptions, profile_pair, ranking_integrator, search
+from .search import Found, SearchOptions, profile_pair, ranking_integrator, search
 from .robust import Uncertainty, robust_search
 from .turning import found as turning_found
 from .turning import search_turning
@@ -168,17 +169,13 @@ def plan(
         if family is not None:
             raise InputError("optimize_profiles is not available from a turning passive joint "
                              "(start_rate): give the profiles instead")
-        _check_start_rate(cons, start_rate)
-        problem = problem_with(profiles)
-        problem.start_rate = start_rate
-        return plan_turning(problem, options, verify, float(replay_rate))
+        return plan_turning(problem_with(profiles), options, start_rate, verify,
+                            float(replay_rate))
     problem = problem_with(profiles)
     cycloid = problem_with((CYCLOID, CYCLOID)) if family is not None else None
     found = (robust_search(problem, options, uncertainty, _variants(family))
              if uncertainty is not None else search(problem, options, family, cycloid))
-    result = build_plan(problem, found.mid, found.conn, found.path_a, found.path_b,
-                        found.report, found.profiles)
-    result = finished(result, problem)
+    result = _built(problem, found)
     if result.durations.total > SLOW:
         log.warning("the plan takes %.4g s: %s", result.durations.total, slow_reason(result))
     return verified(result, problem, found, float(replay_rate)) if verify else result
@@ -204,14 +201,20 @@ def _check_start_rate(cons: ConstraintSet, rate: float) -> None:
                              f"velocity limit {limit:.4g} rad/s: no plan can start there")
 
 
-def plan_turning(problem: Problem, options: SearchOptions, verify: bool = True,
-                 replay_rate: float = 1000.0) -> Plan:
-    """The plan of a problem whose passive joint turns at the start (``problem.start_rate``):
-    the search's finalists (:func:`~nonholo.turning.search_turning`), best first, until one
-    holds its limits on the sampled motion and passes its check (with 4× the RK4 steps if
-    none does at the plan's)."""
-    import dataclasses
+def _built(problem: Problem, found: Found) -> Plan:
+    """The plan of the search's answer, its limits held on the sampled motion."""
+    return finished(build_plan(problem, found.mid, found.conn, found.path_a, found.path_b,
+                               found.report, found.profiles), problem)
 
+
+def plan_turning(problem: Problem, options: SearchOptions, start_rate: float,
+                 verify: bool = True, replay_rate: float = 1000.0) -> Plan:
+    """The plan of a problem whose passive joint turns at the start at ``start_rate`` (rad/s,
+    within its velocity limit): the search's finalists
+    (:func:`~nonholo.turning.search_turning`), best first, until one holds its limits on the
+    sampled motion and passes its check (with 4× the RK4 steps if none does at the plan's)."""
+    _check_start_rate(problem.constraints, float(start_rate))
+    problem.start_rate = float(start_rate)
     reasons: list[str] = []
     tries = [problem]
     if isinstance(problem.integrator, RK4):
@@ -220,10 +223,8 @@ def plan_turning(problem: Problem, options: SearchOptions, verify: bool = True,
     for prob in tries:
         finalists, report = search_turning(prob, options)
         for fin in finalists:
-            f = turning_found(prob, fin, report)
-            result = build_plan(prob, f.mid, f.conn, f.path_a, f.path_b, report)
             try:
-                result = finished(result, prob)
+                result = _built(prob, turning_found(prob, fin, report))
             except NoPlanError as err:
                 reasons.append(str(err))
                 continue
@@ -258,16 +259,13 @@ def replan(plan: Plan, start: Any, *, start_rate: float = 0.0,
                       min_free=float(options.min_free))
     problem.ranking = ranking_integrator(problem, options)
     if start_rate:
-        _check_start_rate(cons, float(start_rate))
-        problem.start_rate = float(start_rate)
-        return plan_turning(problem, options, verify, replay_rate)
+        return plan_turning(problem, options, start_rate, verify, replay_rate)
     family = type(plan.swing_a.profile)
     found = (robust_search(problem, options, uncertainty,
                            None if family is Cycloid else
                            [problem.profiles, *_variants(family)])
              if uncertainty is not None else search(problem, options))
-    result = finished(build_plan(problem, found.mid, found.conn, found.path_a, found.path_b,
-                                 found.report, found.profiles), problem)
+    result = _built(problem, found)
     return verified(result, problem, found, replay_rate) if verify else result
 
 

@@ -101,6 +101,13 @@ class Ends:
     def inside(self) -> np.ndarray:
         return self.inside_a & self.inside_b
 
+    def rows(self, i: np.ndarray | slice) -> Ends:
+        """The postures ``i`` of the batch."""
+        return Ends(self.mid[i], self.theta_pA[i], self.rate_pA[i], self.theta_pB[i],
+                    self.rate_pB[i], self.kappa_a_max[i], self.kappa_b_max[i],
+                    self.path_a.rows(i), self.path_b.rows(i), self.kappa_a_swing[i],
+                    self.inside_a[i], self.inside_b[i])
+
 
 @dataclass
 class Problem:

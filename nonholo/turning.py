@@ -21,6 +21,7 @@ integrated in full (the finalists, best first).
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from dataclasses import dataclass
 
@@ -29,9 +30,9 @@ import numpy as np
 from .connection import Connection, connect, mask, take, take_rows
 from .constants import TWO_PI
 from .errors import NoPlanError
-from .integrate import RK4
 from .problem import Ends, Problem
-from .search import Found, SearchOptions, SearchReport, _sobol_candidates
+from .search import (Found, SearchOptions, SearchReport, _sobol_candidates,
+                     ranking_integrator)
 
 log = logging.getLogger(__name__)
 
@@ -244,11 +245,9 @@ def search_turning(problem: Problem, options: SearchOptions) -> tuple[list[Final
         NoPlanError: no pair can be joined within the limits.
     """
     cons = problem.constraints
-    if options.ranking_steps is None and options.mode == "fast":
-        base = problem.integrator
-        problem.ranking = (base.with_steps(RANKING_STEPS)
-                           if isinstance(base, RK4) and base.steps > RANKING_STEPS
-                           else RK4(RANKING_STEPS) if not isinstance(base, RK4) else None)
+    if options.ranking_steps is None:
+        problem.ranking = ranking_integrator(
+            problem, dataclasses.replace(options, ranking_steps=RANKING_STEPS))
     mids = _postures(problem, options)
     prof_a = problem.profiles[0]
     top = cons.closed_kappa(mids - problem.start_a[None], prof_a)  # (M,)
@@ -264,7 +263,7 @@ def search_turning(problem: Problem, options: SearchOptions) -> tuple[list[Final
     keep = np.argsort(best_of, kind="stable")[:EDGE_POSTURES if mids.shape[1] > 1 else 0]
     keep = keep[np.isfinite(best_of[keep])]
     sub = np.repeat(keep * K, K) + np.tile(np.arange(K), keep.size)
-    ei, ek = _edges(problem, _rows(e, sub), take_rows(conn, sub), kappa[keep])
+    ei, ek = _edges(problem, e.rows(sub), take_rows(conn, sub), kappa[keep])
     ei = keep[ei]
     # Ranked: the ladder's best pairs and the edge points (those ranked too, with the
     # ranking integrator), then the best distinct ones in full.
@@ -302,7 +301,7 @@ def search_turning(problem: Problem, options: SearchOptions) -> tuple[list[Final
     fin_k = np.concatenate([ck[order], extra_k])
     ef = problem.ends_turning(fin_mid, fin_k[:, None], table=True)
     cf = connect_turning(problem, ef, fin_k)
-    out = [Finalist(fin_mid[j], take(cf, int(j)), _row(ef, int(j)))
+    out = [Finalist(fin_mid[j], take(cf, int(j)), ef.rows(slice(int(j), int(j) + 1)))
            for j in np.argsort(cf.total, kind="stable") if np.isfinite(cf.total[j])]
     report = SearchReport(method=method, candidates=int(len(ci)), feasible=feasible,
                           best_grid_total=float(ct[order[0]]) if order.size else np.inf,
@@ -313,16 +312,6 @@ def search_turning(problem: Problem, options: SearchOptions) -> tuple[list[Final
             f"the pairs the search ranked ({method}) cannot be joined when integrated "
             "accurately; try a finer --steps or another goal")
     return out, report
-
-
-def _row(e: Ends, j: int) -> Ends:
-    return _rows(e, slice(j, j + 1))
-
-
-def _rows(e: Ends, sl: slice | np.ndarray) -> Ends:
-    return Ends(e.mid[sl], e.theta_pA[sl], e.rate_pA[sl], e.theta_pB[sl], e.rate_pB[sl],
-                e.kappa_a_max[sl], e.kappa_b_max[sl], e.path_a.rows(sl), e.path_b.rows(sl),
-                e.kappa_a_swing[sl], e.inside_a[sl], e.inside_b[sl])
 
 
 def found(problem: Problem, fin: Finalist, report: SearchReport) -> Found:

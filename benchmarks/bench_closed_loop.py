@@ -12,9 +12,11 @@ zero-order hold, RK4 truth.
 
 A run **lands** when it ends within 0.005 rad of the goal (the passive joint modulo a full
 turn), every joint slower than 0.005 rad/s, and the controller finished no later than 1.5 × the
-plan's total + 1 s. The landing controller's re-plans are simulated with a 50 ms latency; the
-column "landed, wall" also adds every used re-plan's wall time beyond that latency to the
-finish (the arm would have waited for it), so that a slow re-plan on this machine counts.
+plan's total + 1 s. The landing controller's re-plans are simulated with a 50 ms latency (a
+Swing C planned ahead has the rest of its swing too: its budget). The column "landed, wall in
+motion" adds to the finish every re-plan's wall time beyond its budget that the arm, moving,
+would have waited for (Swing C, corrections); "landed, wall" also the plan from the measured
+start, which the arm waits for at rest before the motion.
 """
 
 from __future__ import annotations
@@ -41,8 +43,9 @@ class Run:
     error: float
     rate: float
     finished: float | None
-    wall_delay: float
-    replans: list[tuple[str, float, bool]]
+    wall_delay: float  # re-plans in motion: their wall time beyond their budget, s
+    start_delay: float  # ... and the plan before the motion
+    replans: list[tuple[str, float, bool, float]]  # kind, wall, used, budget
     seconds: float
 
     def deadline(self) -> float:
@@ -51,12 +54,14 @@ class Run:
     def within(self) -> bool:
         return self.error <= TOL
 
-    def landed(self, wall: bool = False) -> bool:
+    def landed(self, wall: bool = False, start: bool = False) -> bool:
         end = self.finished
         if end is None:
             return False
         if wall:
             end += self.wall_delay
+        if start:
+            end += self.start_delay
         return self.within() and self.rate <= TOL and end <= self.deadline()
 
     def lateness(self) -> float:
@@ -86,16 +91,16 @@ def _job(args: tuple) -> list[Run]:
     except nonholo.NoPlanError:
         return []
     out = []
-    latency = nonholo.Landing().latency
     for mass, err in CASES:
         for law in LAWS:
             t0 = time.perf_counter()
             sim = simulate(plan, law, mass_error=mass, passive_error=err)
-            used = [r for r in sim.replans if r.used]
+            late = [(r.kind, max(0.0, r.wall - r.budget)) for r in sim.replans if r.used]
             out.append(Run(group, law, tuple(goal), plan.durations.total, sim.final_error,
                            sim.final_rate, sim.finished_at,
-                           sum(max(0.0, r.wall - latency) for r in used),
-                           [(r.kind, r.wall, r.used) for r in sim.replans],
+                           sum(d for k, d in late if k != "start"),
+                           sum(d for k, d in late if k == "start"),
+                           [(r.kind, r.wall, r.used, r.budget) for r in sim.replans],
                            time.perf_counter() - t0))
     return out
 
@@ -123,7 +128,8 @@ def _pct(k: int, n: int) -> str:
 
 def _table(runs: list[Run]) -> None:
     groups = list(dict.fromkeys(r.group for r in runs))
-    head = (f"{'cases':<22}{'controller':<13}{'runs':>5}{'landed':>9}{'landed, wall':>14}"
+    head = (f"{'cases':<22}{'controller':<13}{'runs':>5}{'landed':>9}"
+            f"{'landed, wall in motion':>24}{'landed, wall':>14}"
             f"{'within 5 mrad':>15}{'error median / p90 / max (rad)':>34}"
             f"{'final rate max':>16}{'late':>6}{'lateness median / max (s)':>28}")
     print(head)
@@ -142,7 +148,8 @@ def _table(runs: list[Run]) -> None:
             if len(fin) < n:
                 lateness += f" ({n - len(fin)} never)"
             print(f"{g:<22}{law:<13}{n:>5}{_pct(sum(r.landed() for r in rs), n):>9}"
-                  f"{_pct(sum(r.landed(True) for r in rs), n):>14}"
+                  f"{_pct(sum(r.landed(True) for r in rs), n):>24}"
+                  f"{_pct(sum(r.landed(True, True) for r in rs), n):>14}"
                   f"{_pct(sum(r.within() for r in rs), n):>15}"
                   f"{np.median(err):>12.2e} / {np.percentile(err, 90):.2e} / {err.max():.2e}"
                   f"{max(r.rate for r in rs):>16.2e}{past:>6}{lateness:>28}")
@@ -150,20 +157,26 @@ def _table(runs: list[Run]) -> None:
 
 
 def _replan_table(runs: list[Run]) -> None:
+    from nonholo.feedback import REPLAN_KINDS
+
     print("Re-plans of the landing controller (wall time on this machine; control period "
-          "1 ms, latency simulated 50 ms):")
-    print(f"{'cases':<22}{'kind':<12}{'count':>6}{'used':>6}{'median (ms)':>13}"
-          f"{'worst (ms)':>12}{'within 50 ms':>14}")
+          "1 ms, latency simulated 50 ms; budget: the time the loop gave it):")
+    print(f"{'cases':<22}{'kind':<15}{'count':>6}{'used':>6}{'median (ms)':>13}"
+          f"{'worst (ms)':>12}{'within 50 ms':>14}{'budget min (ms)':>17}"
+          f"{'within budget':>15}")
     for g in dict.fromkeys(r.group for r in runs):
         rs = [r for r in runs if r.group == g and r.law == "landing"]
-        for kind in ("start", "identified", "swing c", "correction"):
-            w = [wall for r in rs for k, wall, _ in r.replans if k == kind]
-            u = sum(1 for r in rs for k, _, used in r.replans if k == kind and used)
-            if not w:
+        for kind in REPLAN_KINDS:
+            got = [(wall, used, budget) for r in rs for k, wall, used, budget in r.replans
+                   if k == kind]
+            if not got:
                 continue
-            w_ms = np.array(w) * 1e3
-            print(f"{g:<22}{kind:<12}{len(w):>6}{u:>6}{np.median(w_ms):>13.1f}"
-                  f"{w_ms.max():>12.1f}{_pct(int((w_ms <= 50).sum()), len(w)):>14}")
+            w_ms = np.array([x[0] for x in got]) * 1e3
+            b_ms = np.array([x[2] for x in got]) * 1e3
+            u = sum(1 for x in got if x[1])
+            print(f"{g:<22}{kind:<15}{len(got):>6}{u:>6}{np.median(w_ms):>13.1f}"
+                  f"{w_ms.max():>12.1f}{_pct(int((w_ms <= 50).sum()), len(got)):>14}"
+                  f"{b_ms.min():>17.0f}{_pct(int((w_ms <= b_ms).sum()), len(got)):>15}")
     print()
 
 

@@ -577,7 +577,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
                "laws": {LAW_NAMES[k]: int((sim.law == k).sum()) for k in LAW_NAMES},
                "replans": [{"t": x.t, "kind": x.kind, "wall": x.wall,
                             "remaining": x.remaining if np.isfinite(x.remaining) else None,
-                            "used": x.used} for x in sim.replans]}
+                            "used": x.used, "budget": x.budget} for x in sim.replans]}
     if args.json:
         print(json.dumps(summary))
     else:
@@ -612,9 +612,10 @@ def _replan_line(replans: Any) -> str:
         if x.used:
             kinds[x.kind] = kinds.get(x.kind, 0) + 1
     walls = np.array([x.wall for x in replans]) * 1e3
+    over = sum(1 for x in replans if x.wall > x.budget)
     used = ", ".join(f"{k} {v}" for k, v in kinds.items()) or "none"
     return (f"re-plans: {len(replans)} computed ({used} used), wall time median "
-            f"{np.median(walls):.1f} ms, worst {walls.max():.1f} ms")
+            f"{np.median(walls):.1f} ms, worst {walls.max():.1f} ms, {over} over their budget")
 
 
 def _cmd_map(args: argparse.Namespace) -> int:

@@ -138,6 +138,26 @@ class DesiredPath:
         return th, d1 / xs, (d2 - d1 * xss / xs) / xs**2, s
 
 
+def next_passage(plan: Plan, theta_p: float, rate: float) -> tuple[float, float]:
+    """The passive angle of the next passage through the plan's θ_pB from ``theta_p``
+    turning at ``rate`` (rad, rad/s; the plan's own direction when it does not turn), and
+    the direction (±1) counted in."""
+    sign = float(np.sign(rate) if rate != 0 else np.sign(plan.path_b.dtheta[0, 0]))
+    gap = sign * (plan.theta_pB - theta_p)
+    if plan.wraps:
+        gap = np.mod(gap, TWO_PI)
+    return float(theta_p + sign * gap), sign
+
+
+def passage_wait(plan: Plan, theta_p: float, rate: float) -> float:
+    """The time until the passive joint, at ``theta_p`` turning at ``rate``, passes the
+    plan's θ_pB, s (inf when it turns away from it, or not at all)."""
+    target, sign = next_passage(plan, theta_p, rate)
+    if rate == 0 or np.sign(rate) != sign:
+        return np.inf
+    return float(abs(target - theta_p) / abs(rate))
+
+
 @dataclass
 class _SwingRun:
     """What the controller keeps about the swing in progress."""
@@ -325,11 +345,7 @@ class Controller:
         """The next passage through the plan's θ_pB, counted from the passive angle
         ``theta_p`` turning at ``rate`` (rad, rad/s), becomes Swing B's trigger."""
         p = self.plan
-        self._rate_sign = np.sign(rate) if rate != 0 else np.sign(p.path_b.dtheta[0, 0])
-        gap = self._rate_sign * (p.theta_pB - theta_p)
-        if self.wrap:
-            gap = np.mod(gap, TWO_PI)
-        self.passive_target = theta_p + self._rate_sign * gap
+        self.passive_target, self._rate_sign = next_passage(p, theta_p, rate)
         self.turn_offset = self.passive_target - p.theta_pB
 
     def adopt(self, plan: Plan, theta_p: float, rate: float) -> float:
@@ -342,10 +358,7 @@ class Controller:
         self.plan = plan
         self.robot = plan.robot
         self._target(theta_p, rate)
-        assert self.passive_target is not None
-        if rate == 0 or np.sign(rate) != self._rate_sign:
-            return np.inf
-        return float(abs(self.passive_target - theta_p) / abs(rate))
+        return passage_wait(plan, theta_p, rate)
 
     def _start_b(self, t: float, rate: float, at_target: bool = False) -> None:
         p = self.plan
@@ -439,6 +452,16 @@ class Landing:
         min_free: The re-plans' shortest free rotation (s), so that a model error left after
             the identification does not make the arm miss the passage and wait a turn.
         max_swing_c: Swings from the turning passive joint, at most.
+        lookahead: Swing C is planned ahead, this long (s) before the end of the time-based
+            swing before it (at the earliest half-way through the swing, so that the
+            identification has data), from the end state predicted on the identified model
+            (starting ``latency`` after the end, as a Swing C planned there would): the
+            re-plan then has that long and the latency to run while the arm moves. At the
+            swing's end
+            it is taken when the measured passive angle and rate are within
+            ``ahead_tolerance`` (rad, rad/s) of the prediction, and re-planned from the
+            measured state otherwise. 0: Swing C is planned at the swing's end only.
+        ahead_tolerance: See ``lookahead``.
         max_corrections: Corrective motions after Swing B (the arm not landed), at most ...
         max_correction_time: ... each at most this long, s.
     """
@@ -457,6 +480,8 @@ class Landing:
     wait_margin: float = 0.2
     min_free: float = 0.1
     max_swing_c: int = 2
+    lookahead: float = 0.3
+    ahead_tolerance: float = 0.02
     max_corrections: int = 2
     max_correction_time: float = 10.0
 
@@ -471,7 +496,8 @@ class Landing:
                              f"{self.uncertainty!r}")
         if not (isinstance(self.limit_margin, (int, float)) and 0 <= self.limit_margin < 1):
             raise InputError(f"Landing.limit_margin must be in [0, 1), got {self.limit_margin!r}")
-        for name in ("latency", "ridge", "wait_margin", "min_free"):
+        for name in ("latency", "ridge", "wait_margin", "min_free", "lookahead",
+                     "ahead_tolerance"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v >= 0):
                 raise InputError(f"Landing.{name} must be a non-negative number, got {v!r}")
@@ -487,7 +513,9 @@ SETTLED = 0.1
 SETTLE_TIME = 0.25
 
 #: Kinds of :class:`Replan`.
-REPLAN_KINDS = ("start", "identified", "swing c", "correction")
+REPLAN_KINDS = ("start", "identified", "swing c ahead", "swing c", "correction")
+#: Time step of the prediction of a swing's end state (s, RK4).
+PREDICT_STEP = 0.01
 
 
 @dataclass(frozen=True)
@@ -498,11 +526,16 @@ class Replan:
         t: When the state it starts from was measured, s (simulation time).
         kind: ``"start"`` (from the measured start), ``"identified"`` (the identification
             at the end of a swing and Swing B re-integrated on the identified model: the wait
-            for θ_pB), ``"swing c"`` (a plan from the turning passive joint), ``"correction"``
-            (after Swing B, the arm not landed).
+            for θ_pB), ``"swing c ahead"`` (a plan from the turning passive joint, made
+            during the swing before it from its predicted end state), ``"swing c"`` (the same
+            at the swing's end, from the measured state), ``"correction"`` (after Swing B,
+            the arm not landed).
         wall: Its computation's wall time, s.
         remaining: The time to the goal it predicts from ``t``, s (inf: none).
         used: Whether the controller went on with it.
+        budget: The time the loop gave its computation before the result was needed, s:
+            the latency, or for a plan made ahead the time left in the swing. A wall time
+            beyond it would delay the arm by the difference.
     """
 
     t: float
@@ -510,6 +543,7 @@ class Replan:
     wall: float
     remaining: float
     used: bool
+    budget: float
 
 
 class LandingController:
@@ -562,6 +596,10 @@ class LandingController:
         self._waiting = False
         self._b_done: float | None = None
         self._prev: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None
+        #: Swing C planned ahead: (plan, predicted θ_p and θ̇_p, predicted end time, replans
+        #: index), and the swing it was planned in.
+        self._ahead: tuple[Plan, float, float, float, int] | None = None
+        self._ahead_of: _SwingRun | None = None
 
     # The state the simulation records, from the swing in progress.
     @property
@@ -596,12 +634,12 @@ class LandingController:
         return SearchOptions(min_free=self.settings.min_free)
 
     def _replan(self, theta: np.ndarray, rate: float, active: np.ndarray | None = None,
-                goal: np.ndarray | None = None, uncertainty: Uncertainty | None = None
-                ) -> tuple[Plan | None, float]:
+                goal: np.ndarray | None = None, uncertainty: Uncertainty | None = None,
+                latency: float | None = None) -> tuple[Plan | None, float]:
         """A plan of the current request on the current model from the measured ``theta``
         with the active joints at ``active`` (default as measured) and the passive joint
         turning at ``rate``, from the angle it will have when the plan starts (``latency``
-        later); (None, wall) when there is none."""
+        later, default the setting's); (None, wall) when there is none."""
         import time
 
         from .errors import NoPlanError
@@ -610,7 +648,7 @@ class LandingController:
         start = np.array(theta, dtype=float)
         if active is not None:
             start[self.robot.a] = active
-        start[self.robot.p] += rate * self.settings.latency
+        start[self.robot.p] += rate * (self.settings.latency if latency is None else latency)
         began = time.perf_counter()
         try:
             new = replan(self.inner.plan, start, start_rate=rate, robot=self.robot, goal=goal,
@@ -647,19 +685,16 @@ class LandingController:
                 new = safe
         used = new is not None
         self.replans.append(Replan(t, "start", wall, cfg.latency + new.durations.total
-                                   if new is not None else np.inf, used))
+                                   if new is not None else np.inf, used, cfg.latency))
         if new is not None:
             self._use(new, t + cfg.latency)
 
-    def _after_swing(self, t: float, theta: np.ndarray, dtheta: np.ndarray) -> bool:
-        """At the end of a swing before Swing B: identify, re-integrate Swing B, wait or
-        plan Swing C. True when a new plan was taken up."""
-        import time
-
+    def _identified(self) -> tuple[Plan, float]:
+        """The current model (identified from the swings so far) and the current plan on it:
+        Swing B re-integrated there, with the largest κ_B the true limits allow."""
         from .constraints import ConstraintSet, Resolution
 
-        cfg, cur = self.settings, self.inner.plan
-        began = time.perf_counter()
+        cur = self.inner.plan
         if self.fit is not None and self.fit.rows > 0:
             self.robot = self.fit.robot()
         r = self.robot
@@ -667,20 +702,101 @@ class LandingController:
                               integrator=cur.integrator)
         cons = ConstraintSet(r, tuple(self.plan.constraints.items))  # the true limits
         kb_max = float(cons.swing_kappa(_as_batch(cur.swing_b), tab, "b", Resolution.FINE)[0])
-        rate = float(dtheta[r.p])
-        wait = self.inner.adopt(dataclasses.replace(cur, robot=r, path_b=tab,
-                                                    constraints=cons), float(theta[r.p]), rate)
-        rate_b = float(tab.dtheta[0, 0])
+        return dataclasses.replace(cur, robot=r, path_b=tab, constraints=cons), kb_max
+
+    def _wait(self, plan: Plan, kb_max: float, theta_p: float, rate: float
+              ) -> tuple[float, float]:
+        """(wait for θ_pB, time to the goal waiting: inf where the wait is impossible or
+        Swing B's κ_B beyond ``kappa_tolerance`` × its bound), s."""
+        wait = passage_wait(plan, theta_p, rate)
+        rate_b = float(plan.path_b.dtheta[0, 0])
         kb = rate / rate_b if rate * rate_b > 0 else np.inf
-        t_wait = (wait + 1.0 / kb if np.isfinite(wait) and kb <= cfg.kappa_tolerance * kb_max
-                  else np.inf)
-        self.replans.append(Replan(t, "identified", time.perf_counter() - began, t_wait, True))
+        ok = np.isfinite(wait) and kb <= self.settings.kappa_tolerance * kb_max
+        return wait, (wait + 1.0 / kb if ok else np.inf)
+
+    def _predict_end(self, t: float, theta: np.ndarray, dtheta: np.ndarray
+                     ) -> tuple[float, float, float]:
+        """(θ_p, θ̇_p, time left, s) at the end of the time-based swing in progress,
+        predicted on the current model (Eq. 4, RK4) from the measured passive state with the
+        active joints on the swing's timing."""
+        run = self.inner.run
+        assert run is not None
+        r, k = self.robot, run.kappa
+        left = run.t0 + 1.0 / k - (t - self.t0)
+        steps = max(4, int(np.ceil(left / PREDICT_STEP)))
+        h = left / steps
+
+        def f(tau: float, y: np.ndarray) -> np.ndarray:
+            s = min(max(k * tau, 0.0), 1.0)
+            qa, dqa, ddqa = run.swing.active(s)
+            acc = r.passive_acceleration(r.join(qa, y[0])[None], r.join(k * dqa, y[1])[None],
+                                         (k * k * ddqa)[None])[0]
+            return np.array([y[1], acc])
+
+        y = np.array([theta[r.p], dtheta[r.p]], dtype=float)
+        tau = t - self.t0 - run.t0
+        for _ in range(steps):
+            k1 = f(tau, y)
+            k2 = f(tau + 0.5 * h, y + 0.5 * h * k1)
+            k3 = f(tau + 0.5 * h, y + 0.5 * h * k2)
+            k4 = f(tau + h, y + h * k3)
+            y = y + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            tau += h
+        return float(y[0]), float(y[1]), float(left)
+
+    def _plan_ahead(self, t: float, theta: np.ndarray, dtheta: np.ndarray) -> None:
+        """Swing C from the predicted end of the swing in progress, when waiting there would
+        not do (see :class:`Landing`)."""
+        import time
+
+        cfg, cur = self.settings, self.inner.plan
+        began = time.perf_counter()
+        on_model, kb_max = self._identified()
+        theta_p, rate, left = self._predict_end(t, theta, dtheta)
+        wait, t_wait = self._wait(on_model, kb_max, theta_p, rate)
+        if np.isfinite(t_wait) and wait <= cfg.wait_margin:
+            return
+        end = np.array(theta, dtype=float)
+        end[self.robot.p] = theta_p
+        new, _ = self._replan(end, rate, active=cur.intermediate)
+        if new is None:
+            return
+        self.replans.append(Replan(t, "swing c ahead", time.perf_counter() - began,
+                                   left + cfg.latency + new.durations.total, False,
+                                   left + cfg.latency))
+        self._ahead = (new, theta_p, rate, t + left, len(self.replans) - 1)
+
+    def _after_swing(self, t: float, theta: np.ndarray, dtheta: np.ndarray) -> bool:
+        """At the end of a swing before Swing B: identify, re-integrate Swing B, wait or
+        take Swing C (planned ahead, or now). True when a new plan was taken up."""
+        import time
+
+        cfg, cur = self.settings, self.inner.plan
+        began = time.perf_counter()
+        on_model, kb_max = self._identified()
+        r = self.robot
+        rate = float(dtheta[r.p])
+        self.inner.adopt(on_model, float(theta[r.p]), rate)
+        wait, t_wait = self._wait(on_model, kb_max, float(theta[r.p]), rate)
+        self.replans.append(Replan(t, "identified", time.perf_counter() - began, t_wait, True,
+                                   cfg.latency))
+        ahead, self._ahead = self._ahead, None
         if self.swing_c >= cfg.max_swing_c or (np.isfinite(t_wait) and wait <= cfg.wait_margin):
             return False
+        if ahead is not None:
+            new, theta_p, rate_p, t_end, index = ahead
+            off = float(theta[r.p]) - (theta_p + rate_p * (t - t_end))
+            if max(abs(off), abs(rate - rate_p)) <= cfg.ahead_tolerance:
+                take = cfg.latency + new.durations.total + cfg.wait_margin < t_wait
+                if take:
+                    self.replans[index] = dataclasses.replace(self.replans[index], used=True)
+                    self.swing_c += 1
+                    self._use(new, t_end + cfg.latency)
+                return take
         new, wall = self._replan(theta, rate, active=cur.intermediate)
         t_c = cfg.latency + new.durations.total if new is not None else np.inf
         take = new is not None and t_c + cfg.wait_margin < t_wait
-        self.replans.append(Replan(t, "swing c", wall, t_c, take))
+        self.replans.append(Replan(t, "swing c", wall, t_c, take, cfg.latency))
         if take:
             assert new is not None
             self.swing_c += 1
@@ -713,7 +829,7 @@ class LandingController:
                                  goal=self.plan.goal)
         ok = new is not None and new.durations.total <= cfg.max_correction_time
         self.replans.append(Replan(t, "correction", wall, cfg.latency + new.durations.total
-                                   if new is not None else np.inf, ok))
+                                   if new is not None else np.inf, ok, cfg.latency))
         if not ok:
             self.done = True
             return False
@@ -722,6 +838,20 @@ class LandingController:
         return True
 
     # ---------------------------------------------------------------- the loop
+
+    def _maybe_ahead(self, t: float, theta: np.ndarray, dtheta: np.ndarray) -> None:
+        """Plan Swing C ahead once per time-based swing before Swing B, ``lookahead`` before
+        its end and at least half-way through it."""
+        cfg, run = self.settings, self.inner.run
+        if (cfg.lookahead <= 0 or run is None or run.name != "a" or run.track
+                or run is self._ahead_of or self.swing_c >= cfg.max_swing_c):
+            return
+        duration = 1.0 / run.kappa
+        elapsed = t - self.t0 - run.t0
+        left = duration - elapsed
+        if 0.0 < left <= cfg.lookahead and elapsed >= 0.5 * duration:
+            self._ahead_of = run
+            self._plan_ahead(t, theta, dtheta)
 
     def command(self, t: float, theta: np.ndarray, dtheta: np.ndarray,
                 hold: float = 0.0) -> np.ndarray:
@@ -735,6 +865,7 @@ class LandingController:
         if self.fit is not None and self._prev is not None:
             tp, qp, dqp, taup = self._prev
             self.fit.add_interval(qp, dqp, theta, dtheta, taup, t - tp)
+        self._maybe_ahead(t, theta, dtheta)
         before = self.inner.phase
         self._waiting = t < self.t0
         tau = self.inner.command(t - self.t0, theta, dtheta, hold)

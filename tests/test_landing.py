@@ -190,3 +190,39 @@ def test_cli_plans_robustly(capsys):
                  "--robust", "2"])
     err = capsys.readouterr().err
     assert code == 2 and "--robust" in err
+
+
+def test_swing_c_is_planned_ahead_from_the_predicted_end_state(arm, monkeypatch):
+    """During Swing A the controller predicts (Eq. 4 on its identified model) the passive
+    state at the swing's end and plans Swing C from it while the arm moves: the prediction
+    matches the simulated truth at the end, the plan made ahead is the one used, its budget
+    is the time left in the swing plus the latency, and the arm lands; planned at the end
+    instead (lookahead 0), the same case lands too."""
+    from nonholo.feedback import LandingController
+
+    seen = []
+    after = LandingController._after_swing
+
+    def spy(self, t, theta, dtheta):
+        if self._ahead is not None:
+            _, theta_p, rate, t_end, _ = self._ahead
+            seen.append((theta[arm.p] - (theta_p + rate * (t - t_end)), dtheta[arm.p] - rate))
+        return after(self, t, theta, dtheta)
+
+    monkeypatch.setattr(LandingController, "_after_swing", spy)
+    plan = nonholo.plan(arm, [0, 0], (1.46, -2.8))
+    sim = simulate(plan, mass_error=0.1, passive_error=-0.05)
+    assert landed(sim, plan), (sim.final_error, sim.finished_at)
+    ahead = [r for r in sim.replans if r.kind == "swing c ahead"]
+    assert ahead and ahead[0].used
+    assert "swing c" not in [r.kind for r in sim.replans if r.used]
+    latency = Landing().latency
+    assert latency + 0.1 < ahead[0].budget <= latency + Landing().lookahead + 1e-9
+    assert seen and max(abs(a) for a, _ in seen) < 5e-3 and max(abs(b) for _, b in seen) < 5e-3
+    at_end = simulate(plan, mass_error=0.1, passive_error=-0.05, landing=Landing(lookahead=0))
+    assert landed(at_end, plan)
+    kinds = [r.kind for r in at_end.replans if r.used]
+    assert "swing c" in kinds and "swing c ahead" not in kinds
+    assert all(r.budget == latency for r in at_end.replans)
+    with pytest.raises(nonholo.InputError, match="lookahead"):
+        Landing(lookahead=-0.1)

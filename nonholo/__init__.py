@@ -31,6 +31,9 @@ _EXPORTS = {
     **{name: "constraints" for name in (
         "AccelerationLimit", "Constraint", "ConstraintSet", "FreeRotation", "JerkLimit",
         "PositionLimit", "Resolution", "TorqueLimit", "VelocityLimit")},
+    **{name: "collision" for name in (
+        "Clearance", "CollisionWorld", "Obstacle", "Scene", "box", "capsule", "cylinder",
+        "load_scene", "mesh", "sphere")},
     **{name: "errors" for name in (
         "GravityOnPassiveError", "InputError", "IntegrableConstraintError", "NonholoError",
         "NoPlanError", "NotRevoluteError", "PassiveJointError", "RobotLoadError",
@@ -53,14 +56,16 @@ _EXPORTS = {
 
 #: The package's modules (``nonholo.check`` and the like work without importing them first).
 _MODULES = frozenset({
-    "check", "cli", "connection", "constants", "constraints", "errors", "feedback", "identify",
-    "integrate", "maps", "mjcf", "model", "output", "planfile", "planner", "plots", "problem",
+    "check", "cli", "collision", "connection", "constants", "constraints", "errors", "feedback",
+    "identify", "integrate", "maps", "mjcf", "model", "output", "planfile", "planner", "plots", "problem",
     "profiles", "replay", "results", "robots", "robust", "search", "simulate", "swing",
     "trajectory", "turning", "viewer"})
 
 if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerly
     from .check import verify
     from .constants import PAPER_FIG5, PAPER_GOAL, PAPER_MAX_ACC, PAPER_START
+    from .collision import (Clearance, CollisionWorld, Obstacle, Scene, box, capsule,
+                            cylinder, load_scene, mesh, sphere)
     from .constraints import (AccelerationLimit, Constraint, ConstraintSet, FreeRotation,
                               JerkLimit, PositionLimit, Resolution, TorqueLimit, VelocityLimit)
     from .errors import (GravityOnPassiveError, InputError, IntegrableConstraintError,

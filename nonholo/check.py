@@ -31,6 +31,7 @@ import time
 
 import numpy as np
 
+from .collision import Clearance, Closest
 from .connection import take
 from .errors import NoPlanError
 from .integrate import RK4
@@ -155,6 +156,7 @@ def verify(plan: Plan, rate: float = REPLAY_RATE) -> Check:
         e_exact = phi[k] @ e_exact + d_exact[k]
         e_file = phi[k] @ e_file + d_file[k]
         total = phi[k] @ total
+    closest = closest_along(plan)
     return Check(
         residual_max=float(np.abs(residual).max()),
         defect=float(np.abs(d_exact[:, :n]).max()),
@@ -165,7 +167,26 @@ def verify(plan: Plan, rate: float = REPLAY_RATE) -> Check:
         replay_rate=float(rate),
         replay_error=float(np.abs(e_file[:n]).max()),
         segments=int(K),
+        clearance=closest.distance if closest else float("nan"),
+        clearance_pair=closest.pair if closest else "",
     )
+
+
+#: The planned motion is sampled at this rate for its clearance (and between the samples as
+#: :mod:`nonholo.collision` bounds it).
+CLEARANCE_RATE = 200.0
+
+
+def closest_along(plan: Plan, rate: float = CLEARANCE_RATE) -> Closest | None:
+    """The smallest distance along the plan's motion to its scene and between its pairs, or
+    None for a plan without collision checking."""
+    c = plan.constraints.of(Clearance)
+    if c is None:
+        return None
+    world = c.world  # type: ignore[attr-defined]
+    t = np.linspace(0.0, plan.durations.total,
+                    max(2, int(np.ceil(plan.durations.total * rate)) + 1))
+    return world.closest(world.resample(plan.sample(t).q))
 
 
 #: Limits are checked on the sampled motion at this many samples per second (at most

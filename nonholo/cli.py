@@ -154,6 +154,16 @@ def _plan_args(p: argparse.ArgumentParser) -> None:
                    help="choose the posture for the worst case over every link's mass off by "
                         "-F and +F (e.g. 0.1), as a closed loop that identifies the model "
                         "will run it")
+    p.add_argument("--floor", default="auto", metavar="HEIGHT|none",
+                   help="height of the surface the base stands on, m (default: the lowest "
+                        "point of the base's geometry), or none; for a robot with collision "
+                        "geometry")
+    p.add_argument("--scene", default=None, metavar="SCENE.yaml",
+                   help="obstacles (boxes, spheres, cylinders, capsules, meshes with poses) "
+                        "the motion keeps --clearance from")
+    p.add_argument("--clearance", type=float, default=0.01, metavar="M",
+                   help="smallest distance to the floor, the obstacles and between the "
+                        "robot's links, m (default 0.01)")
 
 
 def _number(text: str) -> float:
@@ -456,6 +466,9 @@ def _table(result: Plan, elapsed: float) -> str:
         lines.append(f"  open loop             a replay of the torques ends {c.final_error:.1e} "
                      f"rad from the goal ({c.replay_error:.1e} rad with them sampled at "
                      f"{c.replay_rate:g} Hz); a start error grows {c.amplification:.3g}-fold")
+        if np.isfinite(c.clearance):
+            lines.append(f"  clearance             {c.clearance * 100:.3g} cm at the closest "
+                         f"({c.clearance_pair})")
         if c.sensitive:
             lines.append("  advice                the motion is sensitive: run it closed loop "
                          "(nonholo simulate), or sample it faster (--rate)")
@@ -479,6 +492,7 @@ def _load_and_plan(args: argparse.Namespace, *, verify: bool) -> tuple[Plan, flo
             raise InputError(f"--robust takes a mass error F in (0, 1), e.g. 0.1, got "
                              f"{args.robust}")
         uncertainty = Uncertainty(mass=(-args.robust, args.robust))
+    scene = _scene(args)
     t0 = time.perf_counter()
     result = plan(robot, args.start, args.goal, max_acc=args.max_acc, torque_limits=torque,
                   velocity_limits=velocity, integrator=_integrator(args),
@@ -488,8 +502,32 @@ def _load_and_plan(args: argparse.Namespace, *, verify: bool) -> tuple[Plan, flo
                                                candidates=args.candidates,
                                                min_free=args.min_free),
                   verify=verify, start_rate=args.start_rate, uncertainty=uncertainty,
-                  replay_rate=args.rate if args.command in ("plan", "simulate") else 1000.0)
+                  replay_rate=args.rate if args.command in ("plan", "simulate") else 1000.0,
+                  scene=scene, clearance=args.clearance)
     return result, time.perf_counter() - t0
+
+
+def _scene(args: argparse.Namespace) -> Any:
+    """The scene of --floor and --scene."""
+    from .collision import AUTO, Scene, load_scene
+
+    text = str(args.floor).strip().lower()
+    if text == "none":
+        floor: float | str | None = None
+    elif text == AUTO:
+        floor = AUTO
+    else:
+        try:
+            floor = _number(args.floor)
+        except (ValueError, SyntaxError):
+            raise InputError(f"--floor takes a height in m, auto or none, got {args.floor!r}") \
+                from None
+    if not (np.isfinite(args.clearance) and args.clearance >= 0):
+        raise InputError(f"--clearance must be a distance >= 0 in m, got {args.clearance}")
+    if args.scene:  # the file's floor, unless --floor says otherwise
+        sc = load_scene(args.scene)
+        return sc if text == AUTO else Scene(floor, sc.obstacles)
+    return Scene(floor)
 
 
 #: The most values of a map's axis, and the most samples a file of a motion may hold.

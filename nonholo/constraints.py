@@ -12,6 +12,8 @@ on κ. Each constraint answers, for a batch of B candidate postures:
 - :meth:`Constraint.free_rate_kappa` and :meth:`Constraint.free_kappa`: its bound on κ_A
   during the free rotation (the passive rate κ_A dθ_pA/ds alone, and the whole rotation);
 - :meth:`Constraint.swing_ok`: whether a swing is admissible at all, whatever κ (positions);
+- :meth:`Constraint.swing_clear`: the same for a swing's whole path in joint space
+  (collisions, :mod:`nonholo.collision`);
 - :meth:`Constraint.allows_wrap`: whether the passive joint may turn through 2π.
 
 The search composes them in a :class:`ConstraintSet` (in the manner of toppra's constraint
@@ -127,6 +129,13 @@ class Constraint:
                  which: str) -> np.ndarray:
         """Whether each swing to or from ``mid`` (B, n-1) is admissible, whatever κ (B,)."""
         return np.ones(mid.shape[0], dtype=bool)
+
+    def swing_clear(self, robot: UnderactuatedRobot, swing: Swing, path: PassivePath,
+                    which: str, resolution: Resolution) -> np.ndarray:
+        """Whether each swing of a batch (its active path and the passive joint's s-table, at
+        full density) is admissible, whatever κ (B,): for constraints on the whole path in
+        joint space, such as collisions, checked at ``resolution``."""
+        return np.ones(path.theta.shape[0], dtype=bool)
 
     def allows_wrap(self, robot: UnderactuatedRobot) -> bool:
         """May the passive joint turn through 2π during the free rotation?"""
@@ -449,10 +458,23 @@ class ConstraintSet:
             k = np.minimum(k, c.free_kappa(self.robot, rotation, resolution))
         return k
 
-    def swing_ok(self, mid: np.ndarray, path: PassivePath, which: str) -> np.ndarray:
+    def swing_ok(self, mid: np.ndarray, path: PassivePath, which: str,
+                 swing: Swing | None = None, resolution: Resolution = Resolution.FINE
+                 ) -> np.ndarray:
+        """Admission of each swing to (``"a"``) or from (``"b"``) ``mid``; with ``swing``,
+        its whole path too (:meth:`Constraint.swing_clear`, only where the other tests pass)."""
         ok = np.ones(mid.shape[0], dtype=bool)
         for c in self.items:
             ok &= c.swing_ok(self.robot, mid, path, which)
+        if swing is not None:
+            for c in self.items:
+                if type(c).swing_clear is Constraint.swing_clear or not ok.any():
+                    continue
+                idx = np.flatnonzero(ok)
+                shape = (ok.size, self.robot.a.size)
+                sub = Swing(np.broadcast_to(swing.start, shape)[idx],
+                            np.broadcast_to(swing.end, shape)[idx], swing.profile)
+                ok[idx] &= c.swing_clear(self.robot, sub, path.rows(idx), which, resolution)
         return ok
 
     # Reports: the limits of the usual members as arrays (inf where a member is absent).

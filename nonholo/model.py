@@ -79,6 +79,7 @@ class UnderactuatedRobot:
         urdf_path: The URDF the model came from, for viewers.
         package_dirs: Folders in which ``package://`` mesh paths resolve, for viewers.
         locked: The joints already locked out of ``model`` (for reports only).
+        srdf_path: The robot's SRDF (its disabled collision pairs), where it has one.
 
     Raises:
         UnsupportedRobotError: a joint with more (or fewer) than one degree of freedom.
@@ -97,8 +98,10 @@ class UnderactuatedRobot:
         urdf_path: str | Path | None = None,
         package_dirs: tuple[str, ...] = (),
         locked: dict[str, float] | None = None,
+        srdf_path: str | Path | None = None,
     ) -> None:
         self.name = name or model.name
+        self.srdf_path = None if srdf_path is None else Path(srdf_path)
         #: Joints fixed by ``buildReducedModel`` (name -> value), for reports.
         self.locked = dict(locked or {})
         self.urdf_path = None if urdf_path is None else Path(urdf_path)
@@ -446,4 +449,5 @@ def perturbed(robot: UnderactuatedRobot, *, mass_error: float = 0.0,
         )
     return UnderactuatedRobot(model, robot.passive_name, gravity=robot.gravity,
                               name=name or f"{robot.name} (true)", urdf_path=robot.urdf_path,
-                              package_dirs=robot.package_dirs, locked=robot.locked)
+                              package_dirs=robot.package_dirs, locked=robot.locked,
+                              srdf_path=robot.srdf_path)

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from .check import finished, passes, verified
+from .collision import CLEARANCE, Clearance, Scene, no_clear_posture, world_for
 from .check import verify as check_plan
 from .constants import DEFAULT_STEPS, PAPER_MAX_ACC
 from .constraints import Constraint, ConstraintSet, VelocityLimit, make_constraints
@@ -78,6 +79,8 @@ def plan(
     replay_rate: float = 1000.0,
     start_rate: float = 0.0,
     uncertainty: Uncertainty | None = None,
+    scene: Scene | None = Scene(),
+    clearance: float = CLEARANCE,
 ) -> Plan:
     """Plan a rest-to-rest positioning from ``start`` to ``goal`` (Sec. 3).
 
@@ -117,10 +120,17 @@ def plan(
             posture and κ_A are chosen by the worst time a closed loop that identifies the
             model in Swing A would take over them (:mod:`nonholo.robust`); default None, the
             least nominal time.
+        scene: The floor and obstacles (:class:`~nonholo.collision.Scene`; default: the
+            floor the base stands on, no obstacle). For a robot with collision geometry in its
+            URDF the plan keeps ``clearance`` to them and between its own links (the SRDF's
+            enabled pairs); None: no collision checking. A robot without collision geometry
+            is planned without, as before.
+        clearance: Smallest distance allowed along the motion, m (default 0.01).
 
     Raises:
-        InputError: bad angles, limits or options. NoPlanError: no posture meets the sign
-        condition within the constraints, or no plan passes its check.
+        InputError: bad angles, limits or options, or a start or goal within the clearance.
+        NoPlanError: no posture meets the sign condition within the constraints (the
+        collision pairs that ruled them out named), or no plan passes its check.
     """
     if not (isinstance(replay_rate, (int, float, np.floating)) and np.isfinite(replay_rate)
             and replay_rate > 0):
@@ -143,6 +153,11 @@ def plan(
     except TypeError:
         raise InputError(f"constraints must be a list of nonholo.Constraint objects, got "
                          f"{constraints!r}") from None
+    if scene is not None and not isinstance(scene, Scene):
+        raise InputError(f"scene must be a nonholo.Scene or None, got {scene!r}")
+    world = world_for(robot, scene)
+    if world is not None:
+        extra += (Clearance(world, clearance),)
     cons = make_constraints(robot, max_acc, torque_limits=torque_limits,
                             velocity_limits=velocity_limits, jerk_limits=max_jerk, extra=extra)
     profiles, family = _profiles(profile, optimize_profiles, max_jerk is not None)
@@ -173,8 +188,14 @@ def plan(
                             float(replay_rate))
     problem = problem_with(profiles)
     cycloid = problem_with((CYCLOID, CYCLOID)) if family is not None else None
-    found = (robust_search(problem, options, uncertainty, _variants(family))
-             if uncertainty is not None else search(problem, options, family, cycloid))
+    try:
+        found = (robust_search(problem, options, uncertainty, _variants(family))
+                 if uncertainty is not None else search(problem, options, family, cycloid))
+    except NoPlanError as err:
+        clear = cons.of(Clearance)
+        if clear is None:
+            raise
+        raise no_clear_posture(clear, err) from None  # type: ignore[arg-type]
     result = _built(problem, found)
     if result.durations.total > SLOW:
         log.warning("the plan takes %.4g s: %s", result.durations.total, slow_reason(result))

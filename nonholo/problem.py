@@ -202,7 +202,7 @@ class Problem:
         """Swing B's table with its largest factor and its admission."""
         cons = self.constraints
         return (path_b, cons.swing_kappa(sw_b, path_b, "b", res),
-                cons.swing_ok(sw_b.start, path_b, "b"))
+                cons.swing_ok(sw_b.start, path_b, "b", sw_b, res))
 
     def _assess(self, m: np.ndarray, sw_a: Swing, path_a: PassivePath, path_b: PassivePath,
                 k_b: np.ndarray, in_b: np.ndarray, res: Resolution) -> Ends:
@@ -213,7 +213,7 @@ class Problem:
         k_sw = cons.swing_kappa(sw_a, path_a, "a", res)
         k_a = np.minimum(k_sw, cons.free_kappa(
             FreeRotation(m, th_a, rate_a, th_b, self.wrap), res))
-        in_a = cons.swing_ok(m, path_a, "a")
+        in_a = cons.swing_ok(m, path_a, "a", sw_a, res)
         return Ends(m, th_a, rate_a, th_b, rate_b, k_a, k_b, path_a, path_b,
                     kappa_a_swing=k_sw, inside_a=in_a, inside_b=in_b)
 

@@ -92,6 +92,10 @@ class Check:
         replay_error: where a replay of the torques sampled at ``replay_rate`` (linear between
             samples, as in a file written at that rate) ends: max |θ(T) − θ_goal| (rad).
         segments: segments of the multiple shooting.
+        clearance: the smallest distance along the planned motion (m; between its samples too,
+            :mod:`nonholo.collision`) to the scene or between the robot's checked pairs; NaN
+            for a plan without collision checking ...
+        clearance_pair: ... and which pair it was.
     """
 
     residual_max: float
@@ -103,6 +107,8 @@ class Check:
     replay_rate: float
     replay_error: float
     segments: int
+    clearance: float = float("nan")
+    clearance_pair: str = ""
 
     @property
     def sensitive(self) -> bool:

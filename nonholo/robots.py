@@ -262,7 +262,7 @@ def _build(
             )
     return UnderactuatedRobot(
         model, passive, gravity=gravity, name=name, urdf_path=info.path,
-        package_dirs=package_dirs, locked=lock,
+        package_dirs=package_dirs, locked=lock, srdf_path=srdf.path if srdf else None,
     )
 
 

@@ -32,6 +32,9 @@ log = logging.getLogger(__name__)
 #: RK4 steps of the fast search's ranking, one active joint (splined) and several.
 RANKING_STEPS_1D = 32
 RANKING_STEPS_ND = 16
+#: Several joints: ranked candidates integrated in full at most, when the first finalists are
+#: all ruled out in full (by a constraint the ranking does not read, such as collisions).
+MORE_FINALISTS = 64
 #: The search modes.
 MODES = ("fast", "grid")
 #: Where no Sobol candidate can be joined: the wider sets tried before refusing (count, seed
@@ -563,13 +566,26 @@ def _search_exhaustive(problem: Problem, options: SearchOptions) -> Found:
     feasible = int(np.isfinite(totals).sum())
     if feasible == 0:
         raise _no_feasible(problem, cands, method)
-    i = int(np.argmin(totals))
-    best = cands[i]
-    conn, path_a, path_b = problem.evaluate(best[None], table=True)
+    order = np.argsort(totals, kind="stable")[:feasible]
+    # The best in full; where a constraint read only in full rules it out (a collision on
+    # the path), the next ones, a batch at a time.
+    for lo in range(0, min(feasible, MORE_FINALISTS), 8):
+        batch = order[lo:lo + 8] if lo else order[:1]
+        conn, path_a, path_b = problem.evaluate(cands[batch], table=True)
+        j = int(np.argmin(conn.total))
+        if np.isfinite(conn.total[j]):
+            break
+    else:
+        raise NoPlanError(
+            f"the best {min(feasible, MORE_FINALISTS)} of {len(cands)} candidate postures "
+            f"({method}) are all ruled out when integrated and checked in full (the sign "
+            "condition, or a constraint the ranking does not read, such as a collision)")
+    i = int(batch[j])
+    conn, path_a, path_b = take(conn, j), path_a.rows(slice(j, j + 1)), path_b.rows(slice(j, j + 1))
     report = SearchReport(method=method, candidates=len(cands), feasible=feasible,
                           best_grid_total=float(totals[i]), refined_total=float(conn.total[0]),
                           evaluations=problem.evaluations)
-    return Found(best, conn, path_a, path_b, problem.profiles, report, cands)
+    return Found(cands[i], conn, path_a, path_b, problem.profiles, report, cands)
 
 
 def _search_several(problem: Problem, options: SearchOptions, family: type | None,
@@ -597,10 +613,20 @@ def _search_several(problem: Problem, options: SearchOptions, family: type | Non
     e = problem.ends(fin, table=True)
     fin_conn = problem.connect(e)
     j = int(np.argmin(fin_conn.total))
+    # A constraint read only in full (a collision on the path) may rule all of them out:
+    # the next ranked candidates then, a batch at a time.
+    done = min(options.finalists, feasible)
+    while not np.isfinite(fin_conn.total[j]) and done < min(feasible, MORE_FINALISTS):
+        fin = cands[order[done: min(done + options.finalists, feasible)]]
+        done += len(fin)
+        e = problem.ends(fin, table=True)
+        fin_conn = problem.connect(e)
+        j = int(np.argmin(fin_conn.total))
     if not np.isfinite(fin_conn.total[j]):
         raise NoPlanError(
-            f"the candidates of the search ({method}) fail the sign condition when "
-            "integrated accurately; try a finer --steps or another goal"
+            f"the best {done} candidates of the search ({method}) fail the sign condition "
+            "when integrated accurately, or a constraint checked in full only (a collision "
+            "on the path); try a finer --steps or another goal"
         )
     mid, conn = fin[j], take(fin_conn, j)
     path_a, path_b = e.path_a.rows(slice(j, j + 1)), e.path_b.rows(slice(j, j + 1))
@@ -616,7 +642,8 @@ def _search_several(problem: Problem, options: SearchOptions, family: type | Non
                 mid, conn, path_a, path_b, chosen = at, c2, e2.path_a, e2.path_b, (pa, pb)
         method += f", then {family.__name__} profiles ranked at the best postures"
     report = SearchReport(method=method, candidates=len(cands), feasible=feasible,
-                          best_grid_total=float(np.min(fin_conn.total[1:])),
+                          best_grid_total=float(np.min(fin_conn.total[1:]))
+                          if fin_conn.total.size > 1 else float(fin_conn.total[0]),
                           refined_total=float(conn.total[0]), evaluations=problem.evaluations)
     return Found(mid, conn, path_a, path_b, chosen, report, cands)
 

@@ -33,7 +33,9 @@ CASES = {
 @pytest.fixture(scope="module", params=list(CASES))
 def planned(request) -> nonholo.Plan:
     kw, start, goal = CASES[request.param]
-    return nonholo.plan(nonholo.load(**kw), start, goal)
+    # scene=None: the UR5's zero posture lies on the table (its wrist below the floor), and
+    # these tests are about the check, not collisions
+    return nonholo.plan(nonholo.load(**kw), start, goal, scene=None)
 
 
 def test_fast_check_agrees_with_a_tight_reference_simulation(planned) -> None:

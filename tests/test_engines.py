@@ -33,7 +33,7 @@ CASES = {
 def case(request):
     kw, start, goal, rate = CASES[request.param]
     arm = nonholo.load(**kw)
-    p = nonholo.plan(arm, start, goal, replay_rate=rate)
+    p = nonholo.plan(arm, start, goal, replay_rate=rate, scene=None)  # UR5's zeros: on the table
     return arm, p, PlanFile.from_plan(p, rate)
 
 

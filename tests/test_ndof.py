@@ -39,7 +39,7 @@ def assert_within_limits(p: nonholo.Plan, rate: float = 2000.0) -> nonholo.Sampl
 @pytest.fixture(scope="module")
 def ur5_plan() -> nonholo.Plan:
     arm = nonholo.load("ur5", passive="elbow_joint", gravity=False)
-    return nonholo.plan(arm, np.zeros(6), UR5_GOAL)
+    return nonholo.plan(arm, np.zeros(6), UR5_GOAL, scene=None)  # zeros: on the table
 
 
 def test_ur5_elbow_passive_plan_is_verified_and_within_limits(ur5_plan):
@@ -63,7 +63,7 @@ def test_panda_with_locked_fingers():
 def test_ur5_lock_through_the_cli(capsys):
     """--lock keeps three joints of the UR5; the plan is for the other three."""
     code = main(["plan", "--robot", "ur5", "--passive", "elbow_joint", "--gravity", "off",
-                 "--lock", "wrist_1_joint=0", "wrist_2_joint=0", "wrist_3_joint=0",
+                 "--floor", "none", "--lock", "wrist_1_joint=0", "wrist_2_joint=0", "wrist_3_joint=0",
                  "--start", "0", "0", "0", "--goal", "0.4", "-0.3", "1.0", "--json"])
     assert code == 0
     import json

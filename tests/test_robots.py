@@ -54,7 +54,7 @@ def test_a_plan_leaves_no_torque_on_the_passive_joint_of_the_loaders_model(talos
     planned motion at 1 kHz): no torque on the passive joint, limits held."""
     start = np.zeros(6)
     goal = np.array([0.3, -0.2, -0.5, 0.3, -0.2, 0.1])
-    p = nonholo.plan(talos, start, goal)
+    p = nonholo.plan(talos, start, goal, scene=None)  # hanging from the torso: no floor
     ref = erd_model("talos_arm", {"gripper_left_joint": 0.0})
     ref.gravity = pin.Motion.Zero()  # as planned: gravity off
     data = ref.createData()

@@ -96,7 +96,8 @@ def test_ur5_replays_with_its_meshes(tmp_path):
     meshes = [Path(g.meshPath) for g in geom.geometryObjects]
     assert meshes and all(p.suffix.lower() in (".dae", ".stl") and p.is_file() for p in meshes)
     assert any("example-robot-data" in str(p) for p in meshes)
-    p = nonholo.plan(arm, np.zeros(6), [0.4, -0.3, 1.0, 0.2, -0.2, 0.1], verify=False)
+    p = nonholo.plan(arm, np.zeros(6), [0.4, -0.3, 1.0, 0.2, -0.2, 0.1], verify=False,
+                     scene=None)  # zeros: on the table
     replay = show(p, rate=10.0)
     html = replay.write_html(tmp_path / "ur5.html")
     assert html.stat().st_size > 5_000_000  # the meshes are inside: it opens offline

@@ -1,0 +1,621 @@
+"""Collision geometry: the robot's own (from its URDF, through Pinocchio's ``GeometryModel`` and
+coal), the surface it stands on and obstacles, and the :class:`Clearance` constraint.
+
+The robot's collision meshes are replaced by their convex hulls (coal's
+``buildConvexRepresentation``): a hull contains its mesh, so a distance to it is never larger
+than the mesh's, and a motion clear of the hulls is clear of the meshes. Self-collision pairs
+are the robot's SRDF's enabled ones where it has an SRDF (example-robot-data ships them), and
+every pair of links not joined by a joint otherwise.
+
+A path is checked between its samples, not only at them: between two configurations a point of
+a link moves at most δ = Σ_j |Δθ_j| R_j, R_j being the largest distance from joint j's origin
+of any geometry it moves (its *reach*). So two geometries are at least
+(d_i + d_{i+1} − δ_rel) / 2 apart everywhere between samples i and i+1, with δ_rel = 2δ between
+two links and δ between a link and the scene; paths are sampled so that δ is at most
+:data:`STEP` (m). Cheapest first: the joint origins' heights above the floor rule out a
+candidate before any distance is computed.
+
+Units: m, rad.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from .constraints import Constraint, FreeRotation, Resolution
+from .constants import TWO_PI
+from .errors import InputError, NoPlanError
+from .integrate import PassivePath
+from .model import UnderactuatedRobot
+from .swing import Swing
+
+log = logging.getLogger(__name__)
+
+#: Largest motion of any point of the robot between two checked configurations, m.
+STEP = 0.005
+#: Default clearance, m.
+CLEARANCE = 0.01
+#: The floor: a box this thick under its surface, this wide, m.
+_FLOOR_SIZE = (40.0, 40.0, 1.0)
+#: Samples of a swing's path at the coarse resolution (the joint-origin test only).
+_COARSE_SAMPLES = 24
+
+
+# ------------------------------------------------------------------------------ the scene
+
+def _pose(xyz: Sequence[float], rpy: Sequence[float]) -> pin.SE3:
+    xyz = np.asarray(xyz, dtype=float).reshape(-1)
+    rpy = np.asarray(rpy, dtype=float).reshape(-1)
+    if xyz.size != 3 or rpy.size != 3 or not (np.all(np.isfinite(xyz))
+                                              and np.all(np.isfinite(rpy))):
+        raise InputError(f"a pose needs xyz and rpy of 3 finite numbers each, got {xyz.tolist()} "
+                         f"and {rpy.tolist()}")
+    return pin.SE3(pin.rpy.rpyToMatrix(*rpy), xyz)
+
+
+def _positive(what: str, *values: float) -> None:
+    for v in values:
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise InputError(f"{what} must be positive numbers in m, got {list(values)}")
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """An obstacle fixed in the world frame: its shape, pose (``xyz`` m, ``rpy`` rad) and name.
+
+    Use :func:`box`, :func:`sphere`, :func:`cylinder`, :func:`capsule` or :func:`mesh`.
+    """
+
+    name: str
+    shape: str  # box, sphere, cylinder, capsule, mesh
+    size: tuple[float, ...]  # box: x, y, z; sphere: r; cylinder, capsule: r, length; mesh: scale
+    xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    path: str | None = None  # mesh file
+
+    def __post_init__(self) -> None:
+        if self.shape not in SHAPES:
+            raise InputError(f"obstacle '{self.name}': unknown shape {self.shape!r}, use one of "
+                             f"{', '.join(SHAPES)}")
+        want = SHAPES[self.shape]
+        if len(self.size) != want:
+            raise InputError(f"obstacle '{self.name}': a {self.shape} takes {want} size "
+                             f"value(s), got {list(self.size)}")
+        _positive(f"obstacle '{self.name}': sizes", *self.size)
+        _pose(self.xyz, self.rpy)
+        if self.shape == "mesh" and not (self.path and Path(self.path).is_file()):
+            raise InputError(f"obstacle '{self.name}': mesh file {self.path!r} not found")
+
+    def geometry(self) -> Any:
+        """The coal shape (a mesh as its convex hull)."""
+        import coal
+
+        s = self.size
+        if self.shape == "box":
+            return coal.Box(*s)
+        if self.shape == "sphere":
+            return coal.Sphere(s[0])
+        if self.shape == "cylinder":
+            return coal.Cylinder(s[0], s[1])
+        if self.shape == "capsule":
+            return coal.Capsule(s[0], s[1])
+        loader = coal.MeshLoader()
+        try:
+            bvh = loader.load(str(self.path), np.full(3, s[0]))
+        except Exception as exc:  # coal raises its own errors for unreadable meshes
+            raise InputError(f"obstacle '{self.name}': coal cannot read {self.path}: {exc}") \
+                from exc
+        bvh.buildConvexRepresentation(False)
+        return bvh.convex
+
+    @property
+    def placement(self) -> pin.SE3:
+        return _pose(self.xyz, self.rpy)
+
+
+#: Shapes and how many size values each takes.
+SHAPES = {"box": 3, "sphere": 1, "cylinder": 2, "capsule": 2, "mesh": 1}
+
+
+def box(size: Sequence[float], xyz: Sequence[float] = (0, 0, 0),
+        rpy: Sequence[float] = (0, 0, 0), name: str = "box") -> Obstacle:
+    """A box of side lengths ``size`` (m) centred at ``xyz``."""
+    return Obstacle(name, "box", tuple(float(x) for x in size), _t3(xyz), _t3(rpy))
+
+
+def sphere(radius: float, xyz: Sequence[float] = (0, 0, 0), name: str = "sphere") -> Obstacle:
+    return Obstacle(name, "sphere", (float(radius),), _t3(xyz))
+
+
+def cylinder(radius: float, length: float, xyz: Sequence[float] = (0, 0, 0),
+             rpy: Sequence[float] = (0, 0, 0), name: str = "cylinder") -> Obstacle:
+    """A cylinder along its local z axis, centred at ``xyz``."""
+    return Obstacle(name, "cylinder", (float(radius), float(length)), _t3(xyz), _t3(rpy))
+
+
+def capsule(radius: float, length: float, xyz: Sequence[float] = (0, 0, 0),
+            rpy: Sequence[float] = (0, 0, 0), name: str = "capsule") -> Obstacle:
+    return Obstacle(name, "capsule", (float(radius), float(length)), _t3(xyz), _t3(rpy))
+
+
+def mesh(path: str | Path, scale: float = 1.0, xyz: Sequence[float] = (0, 0, 0),
+         rpy: Sequence[float] = (0, 0, 0), name: str | None = None) -> Obstacle:
+    """A mesh file coal can read (STL, OBJ, DAE, ...), checked as its convex hull."""
+    return Obstacle(name or Path(path).stem, "mesh", (float(scale),), _t3(xyz), _t3(rpy),
+                    str(path))
+
+
+def _t3(v: Sequence[float]) -> tuple[float, float, float]:
+    a = np.asarray(v, dtype=float).reshape(-1)
+    if a.size != 3:
+        raise InputError(f"a position or orientation needs 3 numbers, got {a.tolist()}")
+    return (float(a[0]), float(a[1]), float(a[2]))
+
+
+#: The floor at the lowest point of the geometry fixed to the robot's base (0 without any).
+AUTO = "auto"
+
+
+@dataclass(frozen=True)
+class Scene:
+    """What the robot may not touch: the floor and obstacles, in the world (base) frame.
+
+    Attributes:
+        floor: Height of the surface the base stands on, m (the plane z = floor): ``"auto"``
+            (default) puts it at the lowest point of the geometry fixed to the base (0 if
+            there is none); None: no floor.
+        obstacles: :class:`Obstacle` objects.
+    """
+
+    floor: float | str | None = AUTO
+    obstacles: tuple[Obstacle, ...] = field(default_factory=tuple)
+
+    def __post_init__(self) -> None:
+        if not (self.floor is None or self.floor == AUTO
+                or (isinstance(self.floor, (int, float)) and math.isfinite(self.floor))):
+            raise InputError(f"the floor must be a height in m, 'auto' or None, got "
+                             f"{self.floor!r}")
+        object.__setattr__(self, "obstacles", tuple(self.obstacles))
+        names = [o.name for o in self.obstacles]
+        for o in self.obstacles:
+            if not isinstance(o, Obstacle):
+                raise InputError(f"obstacles must be nonholo.collision.Obstacle objects, got {o!r}")
+        if len(set(names)) != len(names):
+            raise InputError(f"obstacle names must differ, got {names}")
+
+
+def load_scene(path: str | Path, floor: float | str | None = AUTO) -> Scene:
+    """A scene from a YAML file::
+
+        floor: 0.0            # optional: a height in m, auto, or none
+        obstacles:
+          - {name: table_box, box: [0.3, 0.3, 0.2], xyz: [0.5, 0.0, 0.1], rpy: [0, 0, 0]}
+          - {sphere: 0.05, xyz: [0.3, 0.3, 0.4]}
+          - {cylinder: [0.04, 0.6], xyz: [0.4, -0.3, 0.3]}
+          - {capsule: [0.03, 0.4], xyz: [0.0, 0.5, 0.4], rpy: [1.57, 0, 0]}
+          - {mesh: part.stl, scale: 0.001, xyz: [0.6, 0.2, 0.0]}
+
+    Mesh paths are relative to the file. ``floor`` is used when the file gives none."""
+    import yaml
+
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except FileNotFoundError:
+        raise InputError(f"scene file {path} not found") from None
+    except yaml.YAMLError as exc:
+        raise InputError(f"scene file {path} is not valid YAML: {exc}") from None
+    if not isinstance(data, dict):
+        raise InputError(f"scene file {path}: expected a mapping with 'obstacles', got "
+                         f"{type(data).__name__}")
+    unknown = set(data) - {"floor", "obstacles"}
+    if unknown:
+        raise InputError(f"scene file {path}: unknown keys {sorted(unknown)} (use floor, "
+                         "obstacles)")
+    fl = data.get("floor", floor)
+    if isinstance(fl, str) and fl.lower() == "none":
+        fl = None
+    obstacles = []
+    for k, item in enumerate(data.get("obstacles") or []):
+        if not isinstance(item, dict):
+            raise InputError(f"scene file {path}: obstacle {k + 1} is not a mapping")
+        kinds = [s for s in SHAPES if s in item]
+        if len(kinds) != 1:
+            raise InputError(f"scene file {path}: obstacle {k + 1} needs exactly one of "
+                             f"{', '.join(SHAPES)}, got {sorted(item)}")
+        kind = kinds[0]
+        extra = set(item) - {kind, "name", "xyz", "rpy", "scale"}
+        if extra:
+            raise InputError(f"scene file {path}: obstacle {k + 1}: unknown keys {sorted(extra)}")
+        name = str(item.get("name", f"{kind}{k + 1}"))
+        xyz, rpy = item.get("xyz", (0, 0, 0)), item.get("rpy", (0, 0, 0))
+        try:
+            if kind == "mesh":
+                obstacles.append(mesh(path.parent / str(item[kind]), float(item.get("scale", 1)),
+                                      xyz, rpy, name))
+            else:
+                size = np.atleast_1d(np.asarray(item[kind], dtype=float)).tolist()
+                obstacles.append(Obstacle(name, kind, tuple(size), _t3(xyz), _t3(rpy)))
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"scene file {path}: obstacle '{name}': {exc}") from None
+    return Scene(fl, tuple(obstacles))
+
+
+# ------------------------------------------------------------------------------ the world
+
+@dataclass(frozen=True)
+class Closest:
+    """The smallest distance along a motion (m; negative: penetration), the pair, and when
+    (the sample index)."""
+
+    distance: float
+    pair: str
+    index: int
+
+
+class CollisionWorld:
+    """The robot's collision geometry with the scene's, and the pairs to check.
+
+    Args:
+        robot: The arm; its URDF's ``<collision>`` elements are read (with its package
+            folders), reduced like its model (locked joints).
+        scene: The floor and obstacles.
+
+    Raises:
+        InputError: the robot has no collision geometry (see :func:`has_geometry`).
+    """
+
+    def __init__(self, robot: UnderactuatedRobot, scene: Scene | None = None) -> None:
+        import coal
+
+        from .robots import lock_reference
+
+        scene = scene or Scene()
+        if robot.urdf_path is None:
+            raise InputError(f"robot '{robot.name}' has no URDF to read collision geometry from")
+        full = pin.buildModelFromUrdf(str(robot.urdf_path))
+        geom = pin.buildGeomFromUrdf(full, str(robot.urdf_path), pin.GeometryType.COLLISION,
+                                     package_dirs=list(robot.package_dirs))
+        if geom.ngeoms == 0:
+            raise InputError(f"robot '{robot.name}' has no collision geometry in its URDF")
+        for g in geom.geometryObjects:
+            if isinstance(g.geometry, coal.BVHModelBase):
+                g.geometry.buildConvexRepresentation(False)
+                g.geometry = g.geometry.convex
+        geom.addAllCollisionPairs()
+        if robot.srdf_path is not None:
+            pin.removeCollisionPairs(full, geom, str(robot.srdf_path))
+        else:  # links joined by a joint touch by design
+            for k in reversed(range(len(geom.collisionPairs))):
+                cp = geom.collisionPairs[k]
+                a = geom.geometryObjects[cp.first].parentJoint
+                b = geom.geometryObjects[cp.second].parentJoint
+                if a == b or full.parents[a] == b or full.parents[b] == a:
+                    geom.removeCollisionPair(cp)
+        if robot.locked:
+            ids, q_ref = lock_reference(full, robot.locked)
+            model, geom = pin.buildReducedModel(full, geom, ids, q_ref)
+        else:
+            model = full
+        if [model.names[i] for i in range(1, model.njoints)] != robot.joint_names:
+            raise InputError(f"robot '{robot.name}': its URDF's joints are not its model's")
+        self.robot = robot
+        self.model = model
+        self.data = model.createData()
+        self.self_pairs = len(geom.collisionPairs)
+        self.robot_geoms = geom.ngeoms
+        data = model.createData()
+        q0 = robot.configuration(np.zeros(robot.n)[None])[:, 0]
+        pin.framesForwardKinematics(model, data, q0)
+        # The floor, at the lowest point of the base's own geometry when automatic.
+        fixed = [i for i, g in enumerate(geom.geometryObjects) if g.parentJoint == 0]
+        self.floor: float | None = None
+        if scene.floor is not None:
+            if scene.floor == AUTO:
+                lows = [self._lowest(geom, i, data) for i in fixed]
+                self.floor = float(min(lows)) if lows else 0.0
+            else:
+                self.floor = float(scene.floor)  # type: ignore[arg-type]
+        moving = [i for i, g in enumerate(geom.geometryObjects) if g.parentJoint != 0]
+        if self.floor is not None:
+            sx, sy, sz = _FLOOR_SIZE
+            f = geom.addGeometryObject(pin.GeometryObject(
+                "floor", 0, 0, pin.SE3(np.eye(3), np.array([0.0, 0.0, self.floor - sz / 2])),
+                coal.Box(sx, sy, sz)))
+            for i in moving:  # the base stands on it
+                geom.addCollisionPair(pin.CollisionPair(i, f))
+        for o in scene.obstacles:
+            e = geom.addGeometryObject(pin.GeometryObject(o.name, 0, 0, o.placement,
+                                                          o.geometry()))
+            for i in range(self.robot_geoms):
+                geom.addCollisionPair(pin.CollisionPair(i, e))
+        self.scene = scene
+        self.geom = geom
+        self.gdata = pin.GeometryData(geom)
+        self.pairs = [f"{geom.geometryObjects[cp.first].name} – "
+                      f"{geom.geometryObjects[cp.second].name}" for cp in geom.collisionPairs]
+        self._first = np.array([cp.first for cp in geom.collisionPairs], dtype=int)
+        self._second = np.array([cp.second for cp in geom.collisionPairs], dtype=int)
+        self.reach = self._reach(data)
+        # joint origins below the floor: their frames (the joints' own placements)
+        self._origins = list(range(1, model.njoints))
+
+    @staticmethod
+    def _lowest(geom: pin.GeometryModel, i: int, data: pin.Data) -> float:
+        pts = _points(geom.geometryObjects[i])
+        m = geom.geometryObjects[i].placement
+        parent = data.oMi[geom.geometryObjects[i].parentJoint]
+        world = _act(parent * m, pts) if pts.size else np.zeros((1, 3))
+        return float(world[:, 2].min())
+
+    def _reach(self, data: pin.Data) -> np.ndarray:
+        """(G, n) R_gj: the farthest geometry g's points are from joint j's origin, for the
+        joints that move it (0 for the others and for the scene), m."""
+        model, geom = self.model, self.geom
+        reach = np.zeros((geom.ngeoms, self.robot.n))
+        for i in range(self.robot_geoms):
+            g = geom.geometryObjects[i]
+            world = _act(data.oMi[g.parentJoint] * g.placement, _points(g))
+            j = g.parentJoint
+            while j > 0:
+                o = data.oMi[j].translation
+                reach[i, j - 1] = float(np.linalg.norm(world - o, axis=1).max())
+                j = model.parents[j]
+        return reach
+
+    @property
+    def has_environment(self) -> bool:
+        return self.floor is not None or bool(self.scene.obstacles)
+
+    def distances(self, theta: np.ndarray) -> np.ndarray:
+        """(N, P) distance of every pair at each configuration of ``theta`` (N, n), m."""
+        theta = np.atleast_2d(np.asarray(theta, dtype=float))
+        Q = self.robot.configuration(theta).T
+        out = np.empty((theta.shape[0], len(self.pairs)))
+        model, data, geom, gdata = self.model, self.data, self.geom, self.gdata
+        for k in range(theta.shape[0]):
+            pin.computeDistances(model, data, geom, gdata, Q[k])
+            out[k] = [r.min_distance for r in gdata.distanceResults]
+        return out
+
+    def below_floor(self, theta: np.ndarray, margin: float) -> np.ndarray:
+        """(N,) whether some joint origin is less than ``margin`` above the floor (the
+        cheapest test, before any distance)."""
+        theta = np.atleast_2d(np.asarray(theta, dtype=float))
+        if self.floor is None:
+            return np.zeros(theta.shape[0], dtype=bool)
+        Q = self.robot.configuration(theta).T
+        out = np.empty(theta.shape[0], dtype=bool)
+        model, data = self.model, self.data
+        for k in range(theta.shape[0]):
+            pin.forwardKinematics(model, data, Q[k])
+            out[k] = min(data.oMi[j].translation[2] for j in self._origins) < self.floor + margin
+        return out
+
+    def motion(self, theta: np.ndarray) -> np.ndarray:
+        """(N-1, G) δ between consecutive configurations: the most any point of each
+        geometry moves, m (the module's bound)."""
+        return np.abs(np.diff(theta, axis=0)) @ self.reach.T
+
+    def closest(self, theta: np.ndarray, clearance: float = 0.0) -> Closest:
+        """The smallest guaranteed distance along the path through ``theta`` (N, n), between
+        its samples too (see the module): a value below ``clearance`` means the path may
+        come closer than that."""
+        d = self.distances(theta)
+        low = d.copy()
+        if theta.shape[0] > 1:
+            m = self.motion(theta)
+            rel = m[:, self._first] + m[:, self._second]
+            low[:-1] = np.minimum(low[:-1], 0.5 * (d[:-1] + d[1:] - rel))
+        k, p = np.unravel_index(int(np.argmin(low)), low.shape)
+        return Closest(float(low[k, p]), self.pairs[p], int(k))
+
+    def resample(self, theta: np.ndarray, step: float = STEP) -> np.ndarray:
+        """``theta`` (N, n) with configurations inserted (linearly) so that no point of the
+        robot moves more than ``step`` between two of them."""
+        if theta.shape[0] < 2:
+            return theta
+        m = self.motion(theta).max(axis=1)
+        k = np.maximum(1, np.ceil(m / step).astype(int))
+        parts = [theta[i] + (theta[i + 1] - theta[i]) * (np.arange(k[i])[:, None] / k[i])
+                 for i in range(len(m))]
+        return np.concatenate(parts + [theta[-1:]])
+
+
+def _act(M: pin.SE3, pts: np.ndarray) -> np.ndarray:
+    """Points (N, 3) moved by the placement ``M``."""
+    return pts @ np.asarray(M.rotation).T + np.asarray(M.translation)[None]
+
+
+def _points(g: pin.GeometryObject) -> np.ndarray:
+    """Points whose convex hull contains the geometry, in its own frame (m)."""
+    import coal
+
+    shape = g.geometry
+    if isinstance(shape, coal.ConvexBase):
+        return np.asarray(shape.points(), dtype=float).reshape(-1, 3)
+    if isinstance(shape, coal.Box):
+        h = shape.halfSide
+        return np.array([[sx * h[0], sy * h[1], sz * h[2]] for sx in (-1, 1) for sy in (-1, 1)
+                         for sz in (-1, 1)])
+    if isinstance(shape, coal.Sphere):
+        r = shape.radius
+        return np.vstack([np.eye(3) * r, -np.eye(3) * r]) * math.sqrt(3)
+    if isinstance(shape, (coal.Cylinder, coal.Capsule)):
+        r, h = shape.radius, shape.halfLength + (shape.radius if isinstance(shape, coal.Capsule)
+                                                 else 0.0)
+        return np.array([[sx * r, sy * r, sz * h] for sx in (-1, 1) for sy in (-1, 1)
+                         for sz in (-1, 1)])
+    aabb = shape.aabb_local
+    lo, hi = np.asarray(aabb.min_), np.asarray(aabb.max_)
+    return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                     for z in (lo[2], hi[2])])
+
+
+def has_geometry(robot: UnderactuatedRobot) -> bool:
+    """Whether the robot's URDF has ``<collision>`` elements."""
+    if robot.urdf_path is None or not robot.urdf_path.is_file():
+        return False
+    return "<collision" in robot.urdf_path.read_text(errors="ignore")
+
+
+# ------------------------------------------------------------------------------ the constraint
+
+class Clearance(Constraint):
+    """No swing and no free rotation comes closer than ``clearance`` (m) to the scene or between
+    an enabled pair of links (:class:`CollisionWorld`).
+
+    The swings' shapes do not depend on κ, so each candidate's path is checked once for every
+    time-scaling. While the search ranks candidates (coarse), only the joint origins' heights
+    above the floor are tested; the finalists and the plan (fine) get every distance along
+    their paths, bounded between samples (module docstring). ``last`` records the closest
+    pair the fine test saw, for refusals.
+    """
+
+    name = "collision"
+
+    def __init__(self, world: CollisionWorld, clearance: float = CLEARANCE) -> None:
+        if not (isinstance(clearance, (int, float)) and math.isfinite(clearance)
+                and clearance >= 0):
+            raise InputError(f"the clearance must be a distance >= 0 in m, got {clearance!r}")
+        self.world = world
+        self.clearance = float(clearance)
+        self.rejected: dict[str, int] = {}
+        self.checked = 0
+
+    def reads_table(self, robot: UnderactuatedRobot) -> bool:
+        return True
+
+    def _note(self, c: Closest) -> None:
+        self.rejected[c.pair] = self.rejected.get(c.pair, 0) + 1
+
+    def path_ok(self, theta: np.ndarray, resolution: Resolution) -> bool:
+        """Whether the path through ``theta`` (N, n) keeps the clearance."""
+        w = self.world
+        if resolution is Resolution.COARSE:
+            return not bool(w.below_floor(theta, self.clearance).any())
+        if w.below_floor(theta, 0.0).any():
+            self.rejected["a joint origin – floor"] = self.rejected.get(
+                "a joint origin – floor", 0) + 1
+            return False
+        self.checked += 1
+        c = w.closest(w.resample(theta), self.clearance)
+        if c.distance < self.clearance:
+            self._note(c)
+            return False
+        return True
+
+    def swing_clear(self, robot: UnderactuatedRobot, swing: Swing, path: PassivePath,
+                    which: str, resolution: Resolution) -> np.ndarray:
+        B = path.theta.shape[0]
+        out = np.ones(B, dtype=bool)
+        s = path.s
+        if resolution is Resolution.COARSE and s.size > _COARSE_SAMPLES:
+            pick = np.unique(np.linspace(0, s.size - 1, _COARSE_SAMPLES).astype(int))
+            s, th_p = s[pick], path.theta[:, pick]
+        else:
+            th_p = path.theta
+        f = swing.profile.f(s)
+        for b in range(B):
+            theta = np.empty((s.size, robot.n))
+            theta[:, robot.a] = swing.start[b][None] + f[:, None] * swing.delta[b][None]
+            theta[:, robot.p] = th_p[b]
+            out[b] = self.path_ok(theta, resolution)
+        return out
+
+    def free_kappa(self, robot: UnderactuatedRobot, rotation: FreeRotation,
+                   resolution: Resolution) -> np.ndarray:
+        B = rotation.mid.shape[0]
+        k = np.full(B, np.inf)
+        for b in range(B):
+            a0, rate = float(rotation.theta_pA[b]), float(rotation.rate_pA[b])
+            if not np.isfinite(a0) or not np.isfinite(rate) or rate == 0:
+                continue
+            ahead = np.sign(rate) * (float(rotation.theta_pB[b]) - a0)
+            if rotation.wrap:
+                ahead = ahead % TWO_PI
+            if ahead <= 0:
+                continue
+            sweep = min(ahead, TWO_PI)
+            pts = 8 if resolution is Resolution.COARSE else 2
+            angles = a0 + np.sign(rate) * np.linspace(0.0, sweep, pts)
+            theta = np.empty((pts, robot.n))
+            theta[:, robot.a] = rotation.mid[b][None]
+            theta[:, robot.p] = angles
+            if not self.path_ok(theta, resolution):
+                k[b] = 0.0
+        return k
+
+    def check_point(self, robot: UnderactuatedRobot, theta: np.ndarray, what: str) -> None:
+        w = self.world
+        d = w.distances(theta[None])[0]
+        i = int(np.argmin(d))
+        if d[i] < self.clearance:
+            where = (f"penetrates by {-d[i] * 100:.3g} cm" if d[i] < 0
+                     else f"is {d[i] * 100:.3g} cm apart")
+            raise InputError(
+                f"{what}: {w.pairs[i]} {where}, within the clearance of "
+                f"{self.clearance * 100:.3g} cm; move it, or change the scene (--floor "
+                "HEIGHT|none, --scene) or the clearance (--clearance)")
+
+    def refusal(self) -> str:
+        """The pairs that ruled candidates out in the fine test, most often first."""
+        if not self.rejected:
+            return ""
+        top = sorted(self.rejected.items(), key=lambda kv: -kv[1])[:3]
+        return ", ".join(f"{pair} ({n})" for pair, n in top)
+
+    def __repr__(self) -> str:
+        return f"Clearance({self.world.robot.name!r}, {self.clearance})"
+
+
+def world_for(robot: UnderactuatedRobot, scene: Scene | None) -> CollisionWorld | None:
+    """The collision world of a plan request: None where the robot has no collision geometry
+    and the scene has no obstacles (the plan is then as without collision checking)."""
+    if scene is None:
+        return None
+    if not has_geometry(robot):
+        if scene.obstacles:
+            raise InputError(f"robot '{robot.name}' has no collision geometry in its URDF: "
+                             "obstacles cannot be checked against it")
+        return None
+    try:
+        return _cached_world(robot, scene)
+    except (ValueError, RuntimeError) as exc:  # Pinocchio or coal cannot build the geometry
+        why = " ".join(str(exc).split())
+        if scene != Scene():
+            raise InputError(f"robot '{robot.name}': its collision geometry cannot be built "
+                             f"({why}), so the scene cannot be checked") from None
+        log.warning("robot '%s': its collision geometry cannot be built (%s); planning "
+                    "without collision checking", robot.name, why)
+        return None
+
+
+_WORLDS: dict[tuple[int, Scene], CollisionWorld] = {}
+
+
+def _cached_world(robot: UnderactuatedRobot, scene: Scene) -> CollisionWorld:
+    key = (id(robot), scene)
+    w = _WORLDS.get(key)
+    if w is None or w.robot is not robot:
+        if len(_WORLDS) > 16:
+            _WORLDS.clear()
+        w = _WORLDS[key] = CollisionWorld(robot, scene)
+    return w
+
+
+def no_clear_posture(c: Clearance, base: NoPlanError) -> NoPlanError:
+    """A refusal that names the pairs that ruled the postures out."""
+    who = c.refusal()
+    return NoPlanError(f"{base}; the collision check ruled candidates out, closest pairs: {who}"
+                       if who else str(base))
+
+

@@ -1,0 +1,163 @@
+"""Collision-aware planning: the robot's geometry (coal through Pinocchio), the floor, obstacles,
+the Clearance constraint in the search, the plan's clearance report, scene files and the CLI.
+
+The planned motions are checked by a separate distance pass at 2 kHz (coal distances of every
+pair at every sample), not by the bound the planner uses between its samples."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import nonholo
+from nonholo.cli import main
+from nonholo.collision import Clearance, CollisionWorld, Scene, box, load_scene, sphere
+
+URDF = Path(__file__).parent / "data" / "planar_2r_collision.urdf"
+CLEAR = 0.01
+
+
+@pytest.fixture(scope="module")
+def arm() -> nonholo.UnderactuatedRobot:
+    return nonholo.load(urdf=URDF)
+
+
+def dense_min(plan: nonholo.Plan, world: CollisionWorld, rate: float = 2000.0) -> float:
+    """The smallest distance of any checked pair over the plan sampled at ``rate``."""
+    t = np.linspace(0.0, plan.durations.total, int(plan.durations.total * rate) + 1)
+    return float(world.distances(plan.sample(t).q).min())
+
+
+def tip(arm: nonholo.UnderactuatedRobot, theta: np.ndarray) -> np.ndarray:
+    """Where link 2's far end is (m)."""
+    data = arm.model.createData()
+    pin.forwardKinematics(arm.model, data, arm.configuration(theta[None])[:, 0])
+    return data.oMi[2].act(np.array([0.3, 0.0, 0.0]))
+
+
+def test_robots_without_geometry_plan_as_before():
+    """The paper's arm has no collision geometry: the scene changes nothing, to the bit."""
+    paper = nonholo.load("planar_2r")
+    a = nonholo.plan(paper, [0, 0], nonholo.PAPER_GOAL)
+    b = nonholo.plan(paper, [0, 0], nonholo.PAPER_GOAL, scene=None)
+    assert a.constraints.of(Clearance) is None
+    assert a.durations.total == b.durations.total
+    assert np.array_equal(a.intermediate, b.intermediate)
+    assert np.isnan(a.check.clearance) and a.check.clearance_pair == ""
+    with pytest.raises(nonholo.InputError, match="no collision geometry"):
+        nonholo.plan(paper, [0, 0], nonholo.PAPER_GOAL, scene=Scene(obstacles=(sphere(0.1),)))
+
+
+def test_world_pairs_floor_and_reach(arm):
+    w = CollisionWorld(arm, Scene(obstacles=(box([0.1, 0.1, 0.1], [1.0, 0, 0], name="b"),)))
+    # joint-adjacent links are not paired (no SRDF); the base stands on the floor
+    assert not any("base_link" in p and "link1" in p for p in w.pairs)
+    assert w.floor == pytest.approx(-0.04)
+    assert not any(p.startswith("base_link") and p.endswith("floor") for p in w.pairs)
+    assert any(p.endswith("– b") for p in w.pairs)
+    # reach: joint 1 moves geometry out to about 0.6 m, joint 2 about 0.3 m
+    assert 0.55 < w.reach[:, 0].max() < 0.7 and 0.28 < w.reach[:, 1].max() < 0.36
+    assert not w.reach[w.robot_geoms:].any()  # the scene does not move
+    # the distance to the box: link 2's tip at x = 0.6, the box's face at x = 0.95
+    d = w.distances(np.zeros((1, 2)))[0]
+    assert min(d[i] for i, p in enumerate(w.pairs) if p.endswith("– b")) == pytest.approx(
+        0.35 - 0.0, abs=0.02)
+
+
+def test_the_bound_between_samples_is_conservative(arm):
+    """A path checked at two far-apart samples reports no more than the truth in between."""
+    w = CollisionWorld(arm, Scene(obstacles=(sphere(0.03, [0.0, 0.45, 0.025], name="s"),)))
+    path = np.array([[-0.6, 0.0], [0.6, 0.0]])  # link 1 sweeps past the sphere's side
+    fine = np.column_stack([np.linspace(-0.6, 0.6, 2001), np.zeros(2001)])
+    truth = float(w.distances(fine).min())
+    assert w.closest(path).distance <= truth + 1e-9
+    assert w.closest(w.resample(path)).distance <= truth + 1e-9
+    assert w.closest(w.resample(path)).distance >= truth - 0.01 - 1e-9
+
+
+def test_an_obstacle_on_the_optimum_gives_the_next_clear_posture(arm):
+    goal = (1.0, -2.0)
+    free = nonholo.plan(arm, [0, 0], goal)
+    assert free.check.clearance >= CLEAR
+    # a sphere where link 2's tip passes during the optimum's motion, clear of the start and
+    # the goal
+    for t in np.linspace(0.1, 0.9, 9) * free.durations.total:
+        obstacle = sphere(0.02, tip(arm, free.sample(np.array([t])).q[0]), name="ball")
+        world = CollisionWorld(arm, Scene(obstacles=(obstacle,)))
+        ends = world.distances(np.array([free.start, free.goal]))
+        if ends[:, [i for i, p in enumerate(world.pairs) if "ball" in p]].min() > 2 * CLEAR:
+            break
+    else:
+        pytest.fail("no point of the optimum's path is clear of its start and goal")
+    assert dense_min(free, world) < 0  # the optimum goes through it
+    blocked = nonholo.plan(arm, [0, 0], goal, scene=Scene(obstacles=(obstacle,)))
+    assert not np.allclose(blocked.intermediate, free.intermediate, atol=1e-3)
+    assert blocked.durations.total >= free.durations.total - 1e-9
+    assert blocked.check.clearance >= CLEAR
+    assert dense_min(blocked, world) >= CLEAR - 1e-6
+    assert blocked.check.defect <= 1e-6  # exact as ever
+
+
+def test_no_clear_posture_refuses_naming_the_pair(arm):
+    """Walls beside link 1 at the start: every swing of the active joint runs into one."""
+    walls = tuple(box([0.2, 0.01, 0.05], [0.2 * np.cos(a), 0.2 * np.sin(a), 0.0],
+                      [0.0, 0.0, a], name=f"wall{k}") for k, a in enumerate((0.6, -0.6)))
+    with pytest.raises(nonholo.NoPlanError, match=r"link\d_0 – wall\d"):
+        nonholo.plan(arm, [0, 0], (2.0, 1.0), scene=Scene(obstacles=walls))
+
+
+def test_a_start_or_goal_within_the_clearance_is_refused(arm):
+    near = sphere(0.02, [0.3, 0.0, 0.025], name="ball")  # on the elbow at the start
+    with pytest.raises(nonholo.InputError, match="start: .*ball"):
+        nonholo.plan(arm, [0, 0], (1.0, -2.0), scene=Scene(obstacles=(near,)))
+    with pytest.raises(nonholo.InputError, match="clearance"):
+        nonholo.plan(arm, [0, 0], (1.0, -2.0), clearance=-1.0)
+    with pytest.raises(nonholo.InputError, match="floor"):
+        Scene(floor="low")
+
+
+def test_scene_files(tmp_path):
+    f = tmp_path / "scene.yaml"
+    f.write_text("floor: 0.1\nobstacles:\n  - {name: crate, box: [0.2, 0.3, 0.4], xyz: [1, 0, 0.2]}\n"
+                 "  - {sphere: 0.05, xyz: [0.3, 0.3, 0.4]}\n"
+                 "  - {cylinder: [0.04, 0.6], xyz: [0.4, -0.3, 0.3], rpy: [1.57, 0, 0]}\n"
+                 "  - {capsule: [0.03, 0.4]}\n")
+    sc = load_scene(f)
+    assert sc.floor == 0.1 and [o.shape for o in sc.obstacles] == ["box", "sphere", "cylinder",
+                                                                      "capsule"]
+    assert sc.obstacles[0].name == "crate" and sc.obstacles[0].size == (0.2, 0.3, 0.4)
+    for text, match in (("obstacles:\n  - {box: [1, 2]}\n", "takes 3"),
+                        ("obstacles:\n  - {cone: 1}\n", "exactly one of"),
+                        ("walls: []\n", "unknown keys"),
+                        ("obstacles:\n  - {sphere: -1}\n", "positive"),
+                        ("obstacles:\n  - {mesh: missing.stl}\n", "not found"),
+                        ("obstacles: [\n", "YAML")):
+        f.write_text(text)
+        with pytest.raises(nonholo.InputError, match=match):
+            load_scene(f)
+    with pytest.raises(nonholo.InputError, match="not found"):
+        load_scene(tmp_path / "none.yaml")
+
+
+def test_cli_scene_floor_and_clearance(tmp_path, capsys):
+    scene = tmp_path / "scene.yaml"
+    scene.write_text("obstacles:\n  - {name: ball, sphere: 0.05, xyz: [0.0, 0.55, 0.025]}\n")
+    code = main(["plan", "--robot", str(URDF), "--start", "0", "0", "--goal", "1.0", "-2.0",
+                 "--scene", str(scene), "--clearance", "0.02", "--json"])
+    assert code == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["check"]["clearance"] >= 0.02 and " – " in out["check"]["clearance_pair"]
+    code = main(["plan", "--robot", str(URDF), "--start", "0", "0", "--goal", "1.0", "-2.0",
+                 "--floor", "none"])
+    text = capsys.readouterr().out
+    assert code == 0 and "clearance" in text and "floor" not in text.split("clearance")[-1]
+    for argv, what in ((["--floor", "low"], "--floor"), (["--clearance", "-1"], "--clearance"),
+                       (["--scene", str(tmp_path / "x.yaml")], "not found")):
+        code = main(["plan", "--robot", str(URDF), "--start", "0", "0", "--goal", "1.0", "-2.0",
+                     *argv])
+        err = capsys.readouterr().err
+        assert code == 2 and what in err and len(err.strip().splitlines()) == 1

@@ -21,6 +21,8 @@ most 5 % of random arms refused by the check, none returned with a defect above 
 
 from __future__ import annotations
 
+# Plans here use scene=None (no collision checking), as these figures were measured; the
+# UR5 zero posture lies on the table. bench_collision.py measures collision-aware planning.
 import argparse
 import os
 import statistics
@@ -75,8 +77,8 @@ def startup(repeat: int) -> None:
 
 def api(name: str, arm: nonholo.UnderactuatedRobot, start: list[float], goal: list[float],
         repeat: int, target: float) -> None:
-    t_plan, p = median_time(lambda: nonholo.plan(arm, start, goal, verify=False), repeat)
-    t_both, q = median_time(lambda: nonholo.plan(arm, start, goal), repeat)
+    t_plan, p = median_time(lambda: nonholo.plan(arm, start, goal, verify=False, scene=None), repeat)
+    t_both, q = median_time(lambda: nonholo.plan(arm, start, goal, scene=None), repeat)
     t_check, c = median_time(lambda: verify(p), repeat)
     t_ref, (err, rate) = median_time(lambda: reference(p), max(1, repeat // 3))
     print(f"{name}")
@@ -109,7 +111,7 @@ def random_arms(count: int, seed: int = 7) -> None:
         arm = spec.load()
         t0 = time.perf_counter()
         try:
-            p = nonholo.plan(arm, start, goal)
+            p = nonholo.plan(arm, start, goal, scene=None)
         except nonholo.NoPlanError as exc:
             key = ("check" if "its own check" in str(exc)
                    else "sign condition" if "sign condition" in str(exc) else "other")

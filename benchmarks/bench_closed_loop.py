@@ -21,6 +21,8 @@ start, which the arm waits for at rest before the motion.
 
 from __future__ import annotations
 
+# Plans here use scene=None (no collision checking), as these figures were measured; the
+# UR5 zero posture lies on the table. bench_collision.py measures collision-aware planning.
 import argparse
 import multiprocessing
 import statistics
@@ -87,7 +89,7 @@ def _job(args: tuple) -> list[Run]:
     group, robot, start, goal, optimise = args
     arm = _robot(robot)
     try:
-        plan = nonholo.plan(arm, start, goal, optimize_profiles=optimise)
+        plan = nonholo.plan(arm, start, goal, optimize_profiles=optimise, scene=None)
     except nonholo.NoPlanError:
         return []
     out = []

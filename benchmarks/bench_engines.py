@@ -12,6 +12,8 @@ damping the URDF puts on the passive joint.
 
 from __future__ import annotations
 
+# Plans here use scene=None (no collision checking), as these figures were measured; the
+# UR5 zero posture lies on the table. bench_collision.py measures collision-aware planning.
 import tempfile
 import time
 from pathlib import Path
@@ -28,7 +30,7 @@ def main() -> None:
     for name, kw, start, goal in ARMS:
         arm = nonholo.load(**kw)
         for rate in (1000.0, 10000.0):
-            p = nonholo.plan(arm, start, goal, replay_rate=rate)
+            p = nonholo.plan(arm, start, goal, replay_rate=rate, scene=None)
             file = PlanFile.from_plan(p, rate)
             t0 = time.perf_counter()
             mj = replay(arm, file, engine="mujoco")

@@ -9,6 +9,8 @@ self-check's time is printed apart.
 
 from __future__ import annotations
 
+# Plans here use scene=None (no collision checking), as these figures were measured; the
+# UR5 zero posture lies on the table. bench_collision.py measures collision-aware planning.
 import argparse
 import statistics
 import time
@@ -32,7 +34,7 @@ def main() -> None:
         times = []
         for _ in range(args.repeat):
             t0 = time.perf_counter()
-            p = nonholo.plan(arm, start, goal, verify=False)
+            p = nonholo.plan(arm, start, goal, verify=False, scene=None)
             times.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
         nonholo.verify(p)

@@ -15,6 +15,8 @@ again with two other seeds and 1024 candidates: a refusal that one of them plans
 
 from __future__ import annotations
 
+# Plans here use scene=None (no collision checking), as these figures were measured; the
+# UR5 zero posture lies on the table. bench_collision.py measures collision-aware planning.
 import argparse
 import statistics
 import time
@@ -88,7 +90,7 @@ def main() -> None:
                 rows += 1
                 t0 = time.perf_counter()
                 try:
-                    p = nonholo.plan(arm, start, goal)
+                    p = nonholo.plan(arm, start, goal, scene=None)
                 except nonholo.NonholoError as exc:
                     why = reason(exc)
                     outcomes[why] += 1
@@ -96,7 +98,7 @@ def main() -> None:
                     for options in (nonholo.SearchOptions(seed=1), nonholo.SearchOptions(seed=2),
                                     nonholo.SearchOptions(candidates=1024)):
                         try:
-                            nonholo.plan(arm, start, goal, search_options=options)
+                            nonholo.plan(arm, start, goal, search_options=options, scene=None)
                         except nonholo.NonholoError:
                             continue
                         solvable.append((info.name, arm.passive_name, options))

@@ -20,6 +20,8 @@ the self-check (an independent simulation) is timed apart.
 
 from __future__ import annotations
 
+# Plans here use scene=None (no collision checking), as these figures were measured; the
+# UR5 zero posture lies on the table. bench_collision.py measures collision-aware planning.
 import argparse
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -43,7 +45,7 @@ def cold(arm: nonholo.UnderactuatedRobot, start: Any, goal: Any, **kw: Any):
     """A plan with an empty Swing A cache (a fresh goal from a fresh start: every plan() has
     its own cache unless one is passed)."""
     def run() -> nonholo.Plan:
-        return nonholo.plan(arm, start, goal, verify=False, **kw)
+        return nonholo.plan(arm, start, goal, verify=False, scene=None, **kw)
     return run
 
 
@@ -88,7 +90,7 @@ def main() -> None:
     side_by_side("Fig. 5 goal, the paper's exhaustive search (--search grid, 360 candidates)",
                  arm, PAPER_START, PAPER_GOAL, max(3, R // 3), 1, None, search_options=GRID)
     ur5 = nonholo.load(**UR5)
-    nonholo.plan(ur5, UR5_START, UR5_GOAL, verify=False)
+    nonholo.plan(ur5, UR5_START, UR5_GOAL, verify=False, scene=None)
     side_by_side("UR5 plan (elbow passive, gravity off), default search", ur5, UR5_START,
                  UR5_GOAL, max(3, R // 3), 1, 1.0)
     if not args.skip_map:

@@ -35,7 +35,7 @@ _EXPORTS = {
         "Clearance", "CollisionWorld", "Obstacle", "Scene", "box", "capsule", "cylinder",
         "load_scene", "mesh", "sphere")},
     **{name: "errors" for name in (
-        "GravityOnPassiveError", "InputError", "IntegrableConstraintError", "NonholoError",
+        "CollisionError", "GravityOnPassiveError", "InputError", "IntegrableConstraintError", "NonholoError",
         "NoPlanError", "NotRevoluteError", "PassiveJointError", "RobotLoadError",
         "UnsupportedRobotError")},
     **{name: "feedback" for name in ("Gains", "Landing", "LandingController", "Replan")},
@@ -68,7 +68,7 @@ if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerl
                             cylinder, load_scene, mesh, sphere)
     from .constraints import (AccelerationLimit, Constraint, ConstraintSet, FreeRotation,
                               JerkLimit, PositionLimit, Resolution, TorqueLimit, VelocityLimit)
-    from .errors import (GravityOnPassiveError, InputError, IntegrableConstraintError,
+    from .errors import (CollisionError, GravityOnPassiveError, InputError, IntegrableConstraintError,
                          NonholoError, NoPlanError, NotRevoluteError, PassiveJointError,
                          RobotLoadError, UnsupportedRobotError)
     from .feedback import Gains, Landing, LandingController, Replan

@@ -154,6 +154,11 @@ def _plan_args(p: argparse.ArgumentParser) -> None:
                    help="choose the posture for the worst case over every link's mass off by "
                         "-F and +F (e.g. 0.1), as a closed loop that identifies the model "
                         "will run it")
+    _scene_args(p)
+
+
+def _scene_args(p: argparse.ArgumentParser) -> None:
+    """--floor, --scene, --clearance (a robot with collision geometry)."""
     p.add_argument("--floor", default="auto", metavar="HEIGHT|none",
                    help="height of the surface the base stands on, m (default: the lowest "
                         "point of the base's geometry), or none; for a robot with collision "
@@ -291,6 +296,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="intervals above this are drawn '+' (default 10 s, the paper's)")
     mp.add_argument("--workers", type=int, default=None,
                     help="processes of the local pool (default: one per core; 1: no pool)")
+    _scene_args(mp)
     mp.add_argument("--csv", required=True, metavar="FILE.csv", help="the map as a table")
     mp.add_argument("--image", metavar="FIG.png", help="the heat map (PNG or SVG)")
 
@@ -686,15 +692,17 @@ def _cmd_map(args: argparse.Namespace) -> int:
     options = SearchOptions(mode=args.search, span=args.search_span, step=args.search_step)
     fmap = feasibility_map(spec, args.start, axes, fixed=_pairs(args.fix, "--fix"), workers=args.workers,
                            progress=sys.stderr.isatty(), max_acc=args.max_acc,
-                           search_options=options)
+                           search_options=options, scene=_scene(args),
+                           clearance=args.clearance)
     fmap.write_csv(csv_path)
     found = [p for p in fmap.points if p.found]
     under = [p for p in found if p.total <= args.bound]
     cells = len(axes[fmap.axes[0]]) * len(axes[fmap.axes[1]])
     left = (f" ({cells} grid points, {cells - len(fmap.points)} of them the start, left out)"
             if cells > len(fmap.points) else "")
+    hit = sum(1 for p in fmap.points if p.outcome == "collides")
     print(f"{len(fmap.points)} goals{left}: {len(found)} planned, {len(under)} within "
-          f"{args.bound:g} s; wrote {csv_path}")
+          f"{args.bound:g} s" + (f", {hit} collide" if hit else "") + f"; wrote {csv_path}")
     if args.image:
         from . import plots
 

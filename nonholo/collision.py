@@ -32,7 +32,7 @@ import pinocchio as pin
 
 from .constraints import Constraint, FreeRotation, Resolution
 from .constants import TWO_PI
-from .errors import InputError, NoPlanError
+from .errors import CollisionError, InputError, NoPlanError
 from .integrate import PassivePath
 from .model import UnderactuatedRobot
 from .swing import Swing
@@ -276,7 +276,7 @@ class CollisionWorld:
     def __init__(self, robot: UnderactuatedRobot, scene: Scene | None = None) -> None:
         import coal
 
-        from .robots import lock_reference
+        from .robots import lock_reference, unambiguous
 
         scene = scene or Scene()
         if robot.urdf_path is None:
@@ -302,7 +302,8 @@ class CollisionWorld:
                     geom.removeCollisionPair(cp)
         if robot.locked:
             ids, q_ref = lock_reference(full, robot.locked)
-            model, geom = pin.buildReducedModel(full, geom, ids, q_ref)
+            model, geom = pin.buildReducedModel(unambiguous(full, robot.locked), geom, ids,
+                                                q_ref)
         else:
             model = full
         if [model.names[i] for i in range(1, model.njoints)] != robot.joint_names:
@@ -561,10 +562,10 @@ class Clearance(Constraint):
         if d[i] < self.clearance:
             where = (f"penetrates by {-d[i] * 100:.3g} cm" if d[i] < 0
                      else f"is {d[i] * 100:.3g} cm apart")
-            raise InputError(
+            raise CollisionError(
                 f"{what}: {w.pairs[i]} {where}, within the clearance of "
                 f"{self.clearance * 100:.3g} cm; move it, or change the scene (--floor "
-                "HEIGHT|none, --scene) or the clearance (--clearance)")
+                "HEIGHT|none, --scene) or the clearance (--clearance)", w.pairs[i])
 
     def refusal(self) -> str:
         """The pairs that ruled candidates out in the fine test, most often first."""
@@ -613,9 +614,13 @@ def _cached_world(robot: UnderactuatedRobot, scene: Scene) -> CollisionWorld:
 
 
 def no_clear_posture(c: Clearance, base: NoPlanError) -> NoPlanError:
-    """A refusal that names the pairs that ruled the postures out."""
+    """A refusal that names the pairs that ruled the postures out (a
+    :class:`~nonholo.errors.CollisionError` when some were)."""
     who = c.refusal()
-    return NoPlanError(f"{base}; the collision check ruled candidates out, closest pairs: {who}"
-                       if who else str(base))
+    if not who:
+        return base
+    top = max(c.rejected.items(), key=lambda kv: kv[1])[0]
+    return CollisionError(f"{base}; the collision check ruled candidates out, closest pairs: "
+                          f"{who}", top)
 
 

@@ -41,3 +41,13 @@ class GravityOnPassiveError(PassiveJointError):
 
 class NoPlanError(NonholoError):
     """No intermediate posture satisfies the sign condition of Sec. 3.2 (or another requirement)."""
+
+
+class CollisionError(InputError, NoPlanError):
+    """The motion cannot keep its clearance: a start or goal within it, or no posture whose
+    swings and free rotation do (:mod:`nonholo.collision`). ``pair`` names the closest pair
+    (``"link – obstacle"``)."""
+
+    def __init__(self, message: str, pair: str = "") -> None:
+        super().__init__(message)
+        self.pair = pair

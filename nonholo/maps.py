@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InputError, NonholoError
+from .errors import CollisionError, InputError, NonholoError
 from .output import atomic_write_bytes
 from .planner import plan
 from .problem import SwingACache
@@ -74,6 +74,11 @@ class MapPoint:
     free: float = float("nan")
     swing_b: float = float("nan")
     reason: str = ""
+    #: "planned", "no plan", or "collides" (no motion keeps the clearance, or the goal is
+    #: within it) ...
+    outcome: str = "planned"
+    #: ... with the pair that collides.
+    pair: str = ""
 
 
 @dataclass(frozen=True)
@@ -98,18 +103,28 @@ class FeasibilityMap:
             out[a, b] = pt.total if pt.found else np.nan
         return out
 
+    def outcomes(self) -> np.ndarray:
+        """(len(values[0]), len(values[1])) outcome of each cell ("" for the start's)."""
+        out = np.full((len(self.values[0]), len(self.values[1])), "", dtype=object)
+        i0 = self.joint_names.index(self.axes[0])
+        i1 = self.joint_names.index(self.axes[1])
+        for g, pt in zip(self.goals, self.points):
+            out[int(np.argmin(np.abs(self.values[0] - g[i0]))),
+                int(np.argmin(np.abs(self.values[1] - g[i1])))] = pt.outcome
+        return out
+
     def csv(self) -> str:
         buf = io.StringIO()
         w = csv.writer(buf)
         w.writerow([f"goal_{j}" for j in self.joint_names] + ["found", "total"]
                    + [f"intermediate_{j}" for j in self.active_names]
-                   + ["swing_a", "free", "swing_b", "reason"])
+                   + ["swing_a", "free", "swing_b", "reason", "outcome", "pair"])
         for pt in self.points:
             mid = list(pt.intermediate) or [float("nan")] * len(self.active_names)
             w.writerow([f"{v:.10g}" for v in pt.goal] + [int(pt.found), f"{pt.total:.10g}"]
                        + [f"{v:.10g}" for v in mid]
                        + [f"{pt.swing_a:.10g}", f"{pt.free:.10g}", f"{pt.swing_b:.10g}",
-                          pt.reason])
+                          pt.reason, pt.outcome, pt.pair])
         return buf.getvalue()
 
     def write_csv(self, path: str | Path) -> Path:
@@ -157,8 +172,12 @@ def _plan_one(spec: RobotSpec, start: tuple[float, ...], goal: tuple[float, ...]
     try:
         p = plan(robot, np.array(start), np.array(goal), verify=False, cache=_cache_for(spec),
                  **kwargs)
+    except CollisionError as exc:
+        return MapPoint(goal=goal, found=False, reason=" ".join(str(exc).split()),
+                        outcome="collides", pair=exc.pair)
     except NonholoError as exc:
-        return MapPoint(goal=goal, found=False, reason=" ".join(str(exc).split()))
+        return MapPoint(goal=goal, found=False, reason=" ".join(str(exc).split()),
+                        outcome="no plan")
     d = p.durations
     return MapPoint(goal=goal, found=True, total=d.total,
                     intermediate=tuple(float(v) for v in p.intermediate),

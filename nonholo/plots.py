@@ -146,9 +146,11 @@ def figure_tracking_error(curves: dict[str, tuple[np.ndarray, np.ndarray]],
 
 
 def figure_map(fmap: FeasibilityMap, bound: float = 10.0) -> Any:
-    """The paper's Fig. 4: the interval (s) at each goal, '+' above ``bound``, '-' for none."""
+    """The paper's Fig. 4: the interval (s) at each goal, '+' above ``bound``, '-' for none,
+    'x' where no motion keeps the clearance (collides)."""
     plt = _pyplot()
     totals = fmap.totals()
+    outcomes = fmap.outcomes()
     v0, v1 = fmap.values
     present = np.zeros_like(totals, dtype=bool)  # the start is no goal: its cell stays blank
     i0, i1 = (fmap.joint_names.index(a) for a in fmap.axes)
@@ -165,11 +167,13 @@ def figure_map(fmap: FeasibilityMap, bound: float = 10.0) -> Any:
             if not present[i, j]:
                 txt = "start"
             else:
-                txt = "-" if np.isnan(t) else ("+" if t > bound else f"{t:.1f}")
+                txt = ("x" if outcomes[i, j] == "collides" else "-" if np.isnan(t)
+                       else "+" if t > bound else f"{t:.1f}")
             ax.text(a, b, txt, ha="center", va="center", fontsize=6)
     fig.colorbar(mesh, ax=ax, label="positioning interval (s)")
     ax.set(xlabel=f"θ {fmap.axes[0]} (rad)", ylabel=f"θ {fmap.axes[1]} (rad)",
-           title=f"Fig. 4: positioning intervals ('+' > {bound:g} s, '-' no plan)")
+           title=f"Fig. 4: positioning intervals ('+' > {bound:g} s, '-' no plan"
+                 + (", 'x' collides)" if (outcomes == "collides").any() else ")"))
     fig.tight_layout()
     return fig
 

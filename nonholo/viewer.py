@@ -6,8 +6,8 @@ share folder, without ROS_PACKAGE_PATH). The motion is a ``meshcat.animation.Ani
 one keyframe per sample at ``rate`` frames per second, so the browser's own play, pause and
 scrubbing controls work. The scene also has the start and goal postures as translucent ghosts,
 the path of the passive link's tip as a line, and a label naming the phase (Swing A, free
-rotation, Swing B) that changes with the animation. The camera is framed on the arm's reach,
-looking down on a planar arm.
+rotation, Swing B) that changes with the animation. A plan made with collision checking shows
+its floor and obstacles. The camera is framed on the arm's reach, looking down on a planar arm.
 """
 
 from __future__ import annotations
@@ -132,6 +132,51 @@ def keyframe_times(duration: float, rate: float, speed: float) -> np.ndarray:
     return t
 
 
+#: Colours of the scene: the floor and the obstacles.
+FLOOR_COLOUR = 0xB0A890
+OBSTACLE_COLOUR = 0xD04040
+
+
+def _draw_scene(node: Any, plan: Plan, reach: float, centre: np.ndarray) -> int:
+    """The plan's floor (a square of 3 × the arm's reach about its base) and obstacles, when
+    it was planned with collision checking. Returns how many objects were drawn."""
+    import meshcat.geometry as mg
+    import meshcat.transformations as mtf
+
+    from .collision import Clearance
+
+    c = plan.constraints.of(Clearance)
+    if c is None:
+        return 0
+    world = c.world  # type: ignore[attr-defined]
+    drawn = 0
+    if world.floor is not None:
+        side = 3.0 * reach
+        node["floor"].set_object(mg.Box([side, side, 0.002]),
+                                 mg.MeshLambertMaterial(color=FLOOR_COLOUR, opacity=0.6,
+                                                        transparent=True))
+        node["floor"].set_transform(mtf.translation_matrix(
+            [centre[0], centre[1], world.floor - 0.001]))
+        drawn += 1
+    for o in world.scene.obstacles:
+        s = o.size
+        shape = {"box": lambda: mg.Box(list(s)), "sphere": lambda: mg.Sphere(s[0]),
+                 # meshcat's cylinder is along y, coal's along z
+                 "cylinder": lambda: mg.Cylinder(s[1], s[0]),
+                 "capsule": lambda: mg.Cylinder(s[1] + 2 * s[0], s[0])}.get(o.shape)
+        obj = shape() if shape is not None else mg.StlMeshGeometry.from_file(o.path)
+        T = o.placement.homogeneous
+        if o.shape in ("cylinder", "capsule"):
+            T = T @ mtf.rotation_matrix(np.pi / 2, [1, 0, 0])
+        elif o.shape == "mesh":
+            T = T @ np.diag([s[0], s[0], s[0], 1.0])
+        node[o.name].set_object(obj, mg.MeshLambertMaterial(color=OBSTACLE_COLOUR, opacity=0.7,
+                                                            transparent=True))
+        node[o.name].set_transform(T)
+        drawn += 1
+    return drawn
+
+
 def show(plan: Plan, simulation: Simulation | None = None, *, rate: float = 30.0,
          speed: float = 1.0, viewer: Any = None, open_browser: bool = False) -> Replay:
     """Replay ``plan`` (or ``simulation`` of it) in Meshcat.
@@ -227,6 +272,7 @@ def show(plan: Plan, simulation: Simulation | None = None, *, rate: float = 30.0
                 frame[name].set_transform(T)
             for j in range(len(PHASES)):
                 frame["phase"][str(j)].set_transform(shown if int(phase[k]) == j else hidden)
+    _draw_scene(vis[ROOT]["scene"], plan, reach, centre)
     vis.set_animation(anim, play=True, repetitions=1)
     if open_browser:  # pragma: no cover - needs a browser
         vis.open()

@@ -161,3 +161,57 @@ def test_cli_scene_floor_and_clearance(tmp_path, capsys):
                      *argv])
         err = capsys.readouterr().err
         assert code == 2 and what in err and len(err.strip().splitlines()) == 1
+
+
+class _Node:
+    """A stand-in for a meshcat scene node: records what is drawn where."""
+
+    def __init__(self) -> None:
+        self.children: dict[str, _Node] = {}
+        self.object = None
+        self.transform = None
+
+    def __getitem__(self, name: str) -> "_Node":
+        return self.children.setdefault(name, _Node())
+
+    def set_object(self, obj, material=None) -> None:
+        self.object = obj
+
+    def set_transform(self, T) -> None:
+        self.transform = np.asarray(T)
+
+
+def test_the_viewer_draws_the_floor_and_the_obstacles(arm):
+    from nonholo.viewer import _draw_scene
+
+    ball = sphere(0.03, [0.0, 0.55, 0.025], name="ball")
+    p = nonholo.plan(arm, [0, 0], (1.0, -2.0), scene=Scene(obstacles=(ball,)), verify=False)
+    node = _Node()
+    assert _draw_scene(node, p, 0.6, np.zeros(3)) == 2
+    assert set(node.children) == {"floor", "ball"}
+    np.testing.assert_allclose(node["ball"].transform[:3, 3], [0.0, 0.55, 0.025])
+    assert node["floor"].transform[2, 3] < -0.04  # just under the floor's surface
+    paper = nonholo.plan(nonholo.load("planar_2r"), [0, 0], nonholo.PAPER_GOAL, verify=False)
+    assert _draw_scene(_Node(), paper, 0.6, np.zeros(3)) == 0
+
+
+def test_a_map_marks_the_goals_that_collide(tmp_path, capsys):
+    import csv
+
+    scene = tmp_path / "scene.yaml"
+    tip = 0.6 * np.array([np.cos(1.5), np.sin(1.5)])  # link 2's tip at the goal (1.5, 0)
+    scene.write_text(f"obstacles:\n  - {{name: ball, sphere: 0.05, xyz: [{tip[0]:.4f}, "
+                     f"{tip[1]:.4f}, 0.025]}}\n")
+    out = tmp_path / "map.csv"
+    code = main(["map", "--urdf", str(URDF), "--start", "0", "0", "--grid", "joint1=0.5:2.5:1.0",
+                 "joint2=-2:2:2", "--scene", str(scene), "--workers", "1", "--csv", str(out),
+                 "--image", str(tmp_path / "map.png")])
+    assert code == 0
+    text = capsys.readouterr().out
+    rows = list(csv.DictReader(open(out)))
+    assert {r["outcome"] for r in rows} <= {"planned", "no plan", "collides"}
+    hit = [r for r in rows if r["outcome"] == "collides"]
+    assert hit and all("ball" in r["pair"] for r in hit)
+    assert any(float(r["goal_joint1"]) == 1.5 and float(r["goal_joint2"]) == 0.0 for r in hit)
+    assert any(r["outcome"] == "planned" for r in rows)
+    assert f"{len(hit)} collide" in text and (tmp_path / "map.png").stat().st_size > 1000

@@ -463,9 +463,13 @@ def _points(g: pin.GeometryObject) -> np.ndarray:
 
 def has_geometry(robot: UnderactuatedRobot) -> bool:
     """Whether the robot's URDF has ``<collision>`` elements."""
-    if robot.urdf_path is None or not robot.urdf_path.is_file():
-        return False
-    return "<collision" in robot.urdf_path.read_text(errors="ignore")
+    known = getattr(robot, "_has_collision_geometry", None)
+    if known is None:
+        path = robot.urdf_path
+        known = bool(path is not None and path.is_file()
+                     and "<collision" in path.read_text(errors="ignore"))
+        robot._has_collision_geometry = known  # type: ignore[attr-defined]
+    return known
 
 
 # ------------------------------------------------------------------------------ the constraint

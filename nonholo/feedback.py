@@ -783,18 +783,24 @@ class LandingController:
         ahead, self._ahead = self._ahead, None
         if self.swing_c >= cfg.max_swing_c or (np.isfinite(t_wait) and wait <= cfg.wait_margin):
             return False
+        t_ahead = np.inf
         if ahead is not None:
-            new, theta_p, rate_p, t_end, index = ahead
+            early, theta_p, rate_p, t_end, index = ahead
             off = float(theta[r.p]) - (theta_p + rate_p * (t - t_end))
             if max(abs(off), abs(rate - rate_p)) <= cfg.ahead_tolerance:
-                take = cfg.latency + new.durations.total + cfg.wait_margin < t_wait
-                if take:
-                    self.replans[index] = dataclasses.replace(self.replans[index], used=True)
-                    self.swing_c += 1
-                    self._use(new, t_end + cfg.latency)
-                return take
+                t_ahead = cfg.latency + early.durations.total
+                # Taken when it beats the wait and is no longer than the motion it replaces
+                # (a longer one may be a poor optimum of its predicted start: planned again
+                # from the measured state below, the better of the two taken).
+                if t_ahead + cfg.wait_margin < t_wait and t_ahead <= cur.durations.total:
+                    return self._take_ahead(early, t_end, index)
+                if not t_ahead + cfg.wait_margin < t_wait:
+                    return False
         new, wall = self._replan(theta, rate, active=cur.intermediate)
         t_c = cfg.latency + new.durations.total if new is not None else np.inf
+        if ahead is not None and t_ahead <= t_c:
+            self.replans.append(Replan(t, "swing c", wall, t_c, False, cfg.latency))
+            return self._take_ahead(ahead[0], ahead[3], ahead[4])
         take = new is not None and t_c + cfg.wait_margin < t_wait
         self.replans.append(Replan(t, "swing c", wall, t_c, take, cfg.latency))
         if take:
@@ -802,6 +808,13 @@ class LandingController:
             self.swing_c += 1
             self._use(new, t + cfg.latency)
         return take
+
+    def _take_ahead(self, plan: Plan, t_end: float, index: int) -> bool:
+        """Go on with the Swing C planned ahead (its start ``latency`` after ``t_end``)."""
+        self.replans[index] = dataclasses.replace(self.replans[index], used=True)
+        self.swing_c += 1
+        self._use(plan, t_end + self.settings.latency)
+        return True
 
     def _after_b(self, t: float, theta: np.ndarray, dtheta: np.ndarray) -> bool:
         """Swing B is over: landed, or a corrective motion. True when one was taken up."""

@@ -155,6 +155,9 @@ def plan(
                          f"{constraints!r}") from None
     if scene is not None and not isinstance(scene, Scene):
         raise InputError(f"scene must be a nonholo.Scene or None, got {scene!r}")
+    if not (isinstance(clearance, (int, float, np.floating)) and not isinstance(clearance, bool)
+            and np.isfinite(clearance) and clearance >= 0):
+        raise InputError(f"the clearance must be a distance >= 0 in m, got {clearance!r}")
     world = world_for(robot, scene)
     if world is not None:
         extra += (Clearance(world, clearance),)

@@ -50,6 +50,8 @@ def test_robots_without_geometry_plan_as_before():
     assert np.isnan(a.check.clearance) and a.check.clearance_pair == ""
     with pytest.raises(nonholo.InputError, match="no collision geometry"):
         nonholo.plan(paper, [0, 0], nonholo.PAPER_GOAL, scene=Scene(obstacles=(sphere(0.1),)))
+    with pytest.raises(nonholo.InputError, match="clearance"):  # checked even where unused
+        nonholo.plan(paper, [0, 0], nonholo.PAPER_GOAL, clearance=float("nan"))
 
 
 def test_world_pairs_floor_and_reach(arm):

@@ -186,7 +186,7 @@ def closest_along(plan: Plan, rate: float = CLEARANCE_RATE) -> Closest | None:
     world = c.world  # type: ignore[attr-defined]
     t = np.linspace(0.0, plan.durations.total,
                     max(2, int(np.ceil(plan.durations.total * rate)) + 1))
-    return world.closest(world.resample(plan.sample(t).q))
+    return world.clear(plan.sample(t).q)
 
 
 #: Limits are checked on the sampled motion at this many samples per second (at most

@@ -10,9 +10,9 @@ every pair of links not joined by a joint otherwise.
 A path is checked between its samples, not only at them: between two configurations a point of
 a link moves at most δ = Σ_j |Δθ_j| R_j, R_j being the largest distance from joint j's origin
 of any geometry it moves (its *reach*). So two geometries are at least
-(d_i + d_{i+1} − δ_rel) / 2 apart everywhere between samples i and i+1, with δ_rel = 2δ between
-two links and δ between a link and the scene; paths are sampled so that δ is at most
-:data:`STEP` (m). Cheapest first: the joint origins' heights above the floor rule out a
+(d_i + d_{i+1} − δ_1 − δ_2) / 2 apart everywhere between samples i and i+1, δ_1 and δ_2 being
+the two geometries' motions (zero for the scene); a segment where that falls short of the
+clearance is halved, there only, until it holds (:meth:`CollisionWorld.clear`). Cheapest first: the joint origins' heights above the floor rule out a
 candidate before any distance is computed.
 
 Units: m, rad.
@@ -39,8 +39,9 @@ from .swing import Swing
 
 log = logging.getLogger(__name__)
 
-#: Largest motion of any point of the robot between two checked configurations, m.
-STEP = 0.005
+#: A segment of a path is halved no further once it moves no point of the robot more than
+#: this, m.
+MIN_STEP = 0.001
 #: Default clearance, m.
 CLEARANCE = 0.01
 #: The floor: a box this thick under its surface, this wide, m.
@@ -346,8 +347,12 @@ class CollisionWorld:
         self._first = np.array([cp.first for cp in geom.collisionPairs], dtype=int)
         self._second = np.array([cp.second for cp in geom.collisionPairs], dtype=int)
         self.reach = self._reach(data)
-        # joint origins below the floor: their frames (the joints' own placements)
-        self._origins = list(range(1, model.njoints))
+        # each joint's axis in its own frame and whether it turns (else it slides)
+        self._axes = []
+        for j in range(1, model.njoints):
+            S = np.asarray(data.joints[j].S).reshape(6, -1)[:, 0]  # motion subspace
+            turns = bool(np.linalg.norm(S[3:]) > 0.5)
+            self._axes.append((S[3:] if turns else S[:3], turns))
 
     @staticmethod
     def _lowest(geom: pin.GeometryModel, i: int, data: pin.Data) -> float:
@@ -393,12 +398,35 @@ class CollisionWorld:
         theta = np.atleast_2d(np.asarray(theta, dtype=float))
         if self.floor is None:
             return np.zeros(theta.shape[0], dtype=bool)
-        Q = self.robot.configuration(theta).T
-        out = np.empty(theta.shape[0], dtype=bool)
-        model, data = self.model, self.data
-        for k in range(theta.shape[0]):
-            pin.forwardKinematics(model, data, Q[k])
-            out[k] = min(data.oMi[j].translation[2] for j in self._origins) < self.floor + margin
+        return self.origins(theta)[:, :, 2].min(axis=1) < self.floor + margin
+
+    def origins(self, theta: np.ndarray) -> np.ndarray:
+        """(N, n, 3) world positions of the joints' origins, m: forward kinematics batched
+        over the rows of ``theta`` (N, n), each joint a rotation about (or a translation
+        along) its axis after its fixed placement."""
+        theta = np.atleast_2d(np.asarray(theta, dtype=float))
+        N, n = theta.shape
+        R = np.broadcast_to(np.eye(3), (N, 3, 3))
+        p = np.zeros((N, 3))
+        frames: dict[int, tuple[np.ndarray, np.ndarray]] = {0: (R, p)}
+        out = np.empty((N, n, 3))
+        for j in range(1, self.model.njoints):
+            Rp, pp = frames[self.model.parents[j]]
+            M = self.model.jointPlacements[j]
+            p_j = pp + Rp @ np.asarray(M.translation)
+            R_j = Rp @ np.asarray(M.rotation)
+            axis, revolute = self._axes[j - 1]
+            q = theta[:, j - 1]
+            if revolute:
+                K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]],
+                              [-axis[1], axis[0], 0]])
+                rot = (np.eye(3)[None] + np.sin(q)[:, None, None] * K[None]
+                       + (1 - np.cos(q))[:, None, None] * (K @ K)[None])
+                R_j = R_j @ rot
+            else:
+                p_j = p_j + (R_j @ axis) * q[:, None]
+            frames[j] = (R_j, p_j)
+            out[:, j - 1] = p_j
         return out
 
     def motion(self, theta: np.ndarray) -> np.ndarray:
@@ -406,29 +434,40 @@ class CollisionWorld:
         geometry moves, m (the module's bound)."""
         return np.abs(np.diff(theta, axis=0)) @ self.reach.T
 
-    def closest(self, theta: np.ndarray, clearance: float = 0.0) -> Closest:
-        """The smallest guaranteed distance along the path through ``theta`` (N, n), between
-        its samples too (see the module): a value below ``clearance`` means the path may
-        come closer than that."""
-        d = self.distances(theta)
-        low = d.copy()
-        if theta.shape[0] > 1:
-            m = self.motion(theta)
-            rel = m[:, self._first] + m[:, self._second]
-            low[:-1] = np.minimum(low[:-1], 0.5 * (d[:-1] + d[1:] - rel))
-        k, p = np.unravel_index(int(np.argmin(low)), low.shape)
-        return Closest(float(low[k, p]), self.pairs[p], int(k))
+    def clear(self, theta: np.ndarray, target: float | None = None, tol: float = 1e-3,
+              max_points: int = 50_000) -> Closest:
+        """The smallest distance along the path through ``theta`` (N, n), between its
+        samples too (the module's bound): segments whose bound falls short are halved, only
+        there, until it holds or a segment moves no point more than :data:`MIN_STEP`.
 
-    def resample(self, theta: np.ndarray, step: float = STEP) -> np.ndarray:
-        """``theta`` (N, n) with configurations inserted (linearly) so that no point of the
-        robot moves more than ``step`` between two of them."""
-        if theta.shape[0] < 2:
-            return theta
-        m = self.motion(theta).max(axis=1)
-        k = np.maximum(1, np.ceil(m / step).astype(int))
-        parts = [theta[i] + (theta[i + 1] - theta[i]) * (np.arange(k[i])[:, None] / k[i])
-                 for i in range(len(m))]
-        return np.concatenate(parts + [theta[-1:]])
+        With ``target`` (a clearance, m), refining stops once the bound is at least
+        ``target`` everywhere (the path keeps it) or a sample is closer (it does not): the
+        result is then a proof, not the minimum. Without, the result is the minimum to
+        within ``tol`` (m)."""
+        pts = np.atleast_2d(np.asarray(theta, dtype=float))
+        d = self.distances(pts)
+        while pts.shape[0] > 1:
+            m = self.motion(pts)
+            low = 0.5 * (d[:-1] + d[1:] - m[:, self._first] - m[:, self._second])
+            floor = float(d.min()) - tol if target is None else float(target)
+            if target is not None and d.min() < target:
+                break
+            need = (low.min(axis=1) < floor) & (m.max(axis=1) > MIN_STEP)
+            if not need.any() or pts.shape[0] >= max_points:
+                break
+            idx = np.flatnonzero(need)
+            mids = 0.5 * (pts[idx] + pts[idx + 1])
+            pts = np.insert(pts, idx + 1, mids, axis=0)
+            d = np.insert(d, idx + 1, self.distances(mids), axis=0)
+        k, p = np.unravel_index(int(np.argmin(d)), d.shape)
+        best = Closest(float(d[k, p]), self.pairs[p], int(k))
+        if pts.shape[0] > 1:
+            m = self.motion(pts)
+            low = 0.5 * (d[:-1] + d[1:] - m[:, self._first] - m[:, self._second])
+            j, q = np.unravel_index(int(np.argmin(low)), low.shape)
+            if low[j, q] < best.distance:
+                best = Closest(float(low[j, q]), self.pairs[q], int(j))
+        return best
 
 
 def _act(M: pin.SE3, pts: np.ndarray) -> np.ndarray:
@@ -512,7 +551,7 @@ class Clearance(Constraint):
                 "a joint origin – floor", 0) + 1
             return False
         self.checked += 1
-        c = w.closest(w.resample(theta), self.clearance)
+        c = w.clear(theta, self.clearance)
         if c.distance < self.clearance:
             self._note(c)
             return False
@@ -529,11 +568,14 @@ class Clearance(Constraint):
         else:
             th_p = path.theta
         f = swing.profile.f(s)
+        theta = np.empty((B, s.size, robot.n))
+        theta[:, :, robot.a] = swing.start[:, None] + f[None, :, None] * swing.delta[:, None]
+        theta[:, :, robot.p] = th_p
+        if resolution is Resolution.COARSE:  # one batch: the joint origins only
+            low = self.world.below_floor(theta.reshape(-1, robot.n), self.clearance)
+            return ~low.reshape(B, s.size).any(axis=1)
         for b in range(B):
-            theta = np.empty((s.size, robot.n))
-            theta[:, robot.a] = swing.start[b][None] + f[:, None] * swing.delta[b][None]
-            theta[:, robot.p] = th_p[b]
-            out[b] = self.path_ok(theta, resolution)
+            out[b] = self.path_ok(theta[b], resolution)
         return out
 
     def free_kappa(self, robot: UnderactuatedRobot, rotation: FreeRotation,

@@ -76,9 +76,10 @@ def test_the_bound_between_samples_is_conservative(arm):
     path = np.array([[-0.6, 0.0], [0.6, 0.0]])  # link 1 sweeps past the sphere's side
     fine = np.column_stack([np.linspace(-0.6, 0.6, 2001), np.zeros(2001)])
     truth = float(w.distances(fine).min())
-    assert w.closest(path).distance <= truth + 1e-9
-    assert w.closest(w.resample(path)).distance <= truth + 1e-9
-    assert w.closest(w.resample(path)).distance >= truth - 0.01 - 1e-9
+    assert w.clear(path, target=0.5).distance <= truth + 1e-9  # a proof-only bound
+    assert truth - 2e-3 <= w.clear(path).distance <= truth + 1e-9  # the minimum, within tol
+    assert w.clear(path, target=truth - 0.005).distance >= truth - 0.005  # proved clear
+    assert w.clear(path, target=truth + 0.005).distance < truth + 0.005  # not clear
 
 
 def test_an_obstacle_on_the_optimum_gives_the_next_clear_posture(arm):

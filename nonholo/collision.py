@@ -312,6 +312,7 @@ class CollisionWorld:
         self.robot = robot
         self.model = model
         self.data = model.createData()
+        #: The first ``self_pairs`` pairs are between the robot's links.
         self.self_pairs = len(geom.collisionPairs)
         self.robot_geoms = geom.ngeoms
         data = model.createData()
@@ -376,10 +377,6 @@ class CollisionWorld:
                 reach[i, j - 1] = float(np.linalg.norm(world - o, axis=1).max())
                 j = model.parents[j]
         return reach
-
-    @property
-    def has_environment(self) -> bool:
-        return self.floor is not None or bool(self.scene.obstacles)
 
     def distances(self, theta: np.ndarray) -> np.ndarray:
         """(N, P) distance of every pair at each configuration of ``theta`` (N, n), m."""
@@ -520,8 +517,8 @@ class Clearance(Constraint):
     The swings' shapes do not depend on κ, so each candidate's path is checked once for every
     time-scaling. While the search ranks candidates (coarse), only the joint origins' heights
     above the floor are tested; the finalists and the plan (fine) get every distance along
-    their paths, bounded between samples (module docstring). ``last`` records the closest
-    pair the fine test saw, for refusals.
+    their paths, bounded between samples (module docstring). ``rejected`` counts the pairs
+    that ruled paths out in the fine test, for refusals.
     """
 
     name = "collision"
@@ -532,7 +529,9 @@ class Clearance(Constraint):
             raise InputError(f"the clearance must be a distance >= 0 in m, got {clearance!r}")
         self.world = world
         self.clearance = float(clearance)
+        #: How often each pair ruled a path out in the fine test (for refusals).
         self.rejected: dict[str, int] = {}
+        #: Paths given the fine test.
         self.checked = 0
 
     def reads_table(self, robot: UnderactuatedRobot) -> bool:

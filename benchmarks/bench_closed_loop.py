@@ -6,7 +6,8 @@ Run: python benchmarks/bench_closed_loop.py [--quick] [--workers N] [--plot FIG.
 Cases: every goal of a grid over the paper's Fig. 4 (θ_a from 0.3 to 3.0 rad in 8 steps, θ_p
 from −2.8 to 2.8 rad in 7 steps: 56 goals, start (0, 0)) with four model errors each: every
 link's mass +5 % / −5 % / +10 % / −10 % with a passive start error of +0.05 / −0.05 / −0.05 /
-+0.05 rad; the same on plans with optimised (bang-bang) profiles; planar_3r on 10 random goals
++0.05 rad; the same on plans with optimised (bang-bang) profiles; optimised trapezoid
+(jerk-limited, 200 rad/s³) plans on 20 goals of a 5 × 4 grid; planar_3r on 10 random goals
 (seed 0); the UR5 with its elbow passive (gravity off) on 3 random goals. 1 kHz control,
 zero-order hold, RK4 truth.
 
@@ -32,6 +33,8 @@ from dataclasses import dataclass
 import numpy as np
 
 CASES = [(0.05, 0.05), (-0.05, -0.05), (0.10, -0.05), (-0.10, 0.05)]
+#: Peak jerk of the trapezoid plans, rad/s³ (they are optimised under it).
+JERK = 200.0
 LAWS = ("landing", "feedback", "feedforward")
 TOL = 5e-3
 
@@ -89,7 +92,9 @@ def _job(args: tuple) -> list[Run]:
     group, robot, start, goal, optimise = args
     arm = _robot(robot)
     try:
-        plan = nonholo.plan(arm, start, goal, optimize_profiles=optimise, scene=None)
+        jerk = {"max_jerk": JERK} if optimise == "trapezoid" else {}
+        plan = nonholo.plan(arm, start, goal, optimize_profiles=bool(optimise), scene=None,
+                            **jerk)
     except nonholo.NoPlanError:
         return []
     out = []
@@ -113,6 +118,9 @@ def _jobs(quick: bool) -> list[tuple]:
     grid = [(float(a), float(p)) for a in ta for p in tp]
     jobs = [("planar_2r cycloid", "planar_2r", (0.0, 0.0), g, False) for g in grid]
     jobs += [("planar_2r optimised", "planar_2r", (0.0, 0.0), g, True) for g in grid]
+    coarse = [(float(a), float(p)) for a in np.linspace(0.3, 3.0, 3 if quick else 5)
+              for p in np.linspace(-2.8, 2.8, 2 if quick else 4)]
+    jobs += [("planar_2r trapezoid", "planar_2r", (0.0, 0.0), g, "trapezoid") for g in coarse]
     rng = np.random.default_rng(0)
     for _ in range(3 if quick else 10):
         jobs.append(("planar_3r", "planar_3r", (0.0, 0.0, 0.0),

@@ -157,6 +157,24 @@ def _plan_args(p: argparse.ArgumentParser) -> None:
     _scene_args(p)
 
 
+def _finite(obj: Any) -> Any:
+    """``obj`` with every NaN or infinite float replaced by None (JSON has neither)."""
+    if isinstance(obj, float):
+        return obj if np.isfinite(obj) else None
+    if isinstance(obj, np.floating):
+        return float(obj) if np.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    return obj
+
+
+def _json(obj: Any) -> str:
+    """Strict JSON of a summary: NaN and infinities as null."""
+    return json.dumps(_finite(obj), allow_nan=False)
+
+
 def _scene_args(p: argparse.ArgumentParser) -> None:
     """--floor, --scene, --clearance (a robot with collision geometry)."""
     p.add_argument("--floor", default="auto", metavar="HEIGHT|none",
@@ -571,7 +589,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             write_samples(args.out, robot.joint_names, {"t": smp.t, "q": smp.q, "dq": smp.dq,
                                                         "ddq": smp.ddq, "tau": smp.tau})
     if args.json:
-        print(json.dumps(result.summary()))
+        print(_json(result.summary()))
     else:
         print(_table(result, elapsed))
         if args.out:
@@ -623,7 +641,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
                             "remaining": x.remaining if np.isfinite(x.remaining) else None,
                             "used": x.used, "budget": x.budget} for x in sim.replans]}
     if args.json:
-        print(json.dumps(summary))
+        print(_json(summary))
     else:
         rest = ("still moving at the end" if sim.rest_time is None
                 else f"at rest from t = {sim.rest_time:.3f} s")
@@ -800,7 +818,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
         show(refined).write_html(html)
     if args.json:
-        print(json.dumps({"paper": PAPER_FIG5, "grid": paper.summary(),
+        print(_json({"paper": PAPER_FIG5, "grid": paper.summary(),
                           "refined": refined.summary(), "html": html}))
         return 0
 
@@ -844,7 +862,7 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     robot = _robot_of(args)
     r = replay(robot, motion, engine=args.engine, closed_loop=args.closed_loop)
     if args.json:
-        print(json.dumps(r.summary()))
+        print(_json(r.summary()))
         return 0
     loop = "closed loop (servo on the active joints)" if r.closed_loop else "open loop"
     print(f"{r.engine}, {loop}: {args.file} on {robot.name} ends {r.final_error:.3e} rad from "

@@ -218,3 +218,16 @@ def test_a_map_marks_the_goals_that_collide(tmp_path, capsys):
     assert any(float(r["goal_joint1"]) == 1.5 and float(r["goal_joint2"]) == 0.0 for r in hit)
     assert any(r["outcome"] == "planned" for r in rows)
     assert f"{len(hit)} collide" in text and (tmp_path / "map.png").stat().st_size > 1000
+
+
+def test_json_is_strict_without_collision_geometry(capsys):
+    """No clearance to report: null, not NaN (which is not JSON)."""
+    code = main(["plan", "--robot", "planar_2r", "--start", "0", "0", "--goal", "0.524",
+                 "1.571", "--json"])
+    assert code == 0
+
+    def no_constants(name: str) -> None:
+        raise AssertionError(f"non-JSON constant {name}")
+
+    out = json.loads(capsys.readouterr().out, parse_constant=no_constants)
+    assert out["check"]["clearance"] is None and out["check"]["clearance_pair"] == ""

@@ -276,6 +276,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="standard deviation of Gaussian noise on each active torque, N m")
     sm.add_argument("--encoder", type=float, default=0.0, metavar="RAD",
                     help="encoder resolution, rad (default 0: exact measurement)")
+    sm.add_argument("--velocity", choices=("difference", "observer"), default="difference",
+                    help="with --encoder, velocities from low-passed differences (default) or "
+                         "a model-based observer")
     sm.add_argument("--period", type=float, default=1e-3, metavar="S",
                     help="control period, s, zero-order hold (default 0.001: 1 kHz)")
     sm.add_argument("--json", action="store_true", help="print one JSON object")
@@ -626,7 +629,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     sim = simulate(result, args.controller, start_phase=args.start_phase,
                    passive_error=args.passive_error, mass_error=args.mass_error,
                    inertia_error=args.inertia_error, torque_noise=args.torque_noise,
-                   encoder_resolution=args.encoder, period=args.period, seed=args.seed)
+                   encoder_resolution=args.encoder, velocity=args.velocity, period=args.period,
+                   seed=args.seed)
     if args.out:
         _check_samples(float(sim.samples.t[-1]), args.rate)
         passive = {"passive": np.asarray(robot.p)} if args.out.lower().endswith(".npz") else {}

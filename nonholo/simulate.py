@@ -84,6 +84,13 @@ class Simulation:
 CONTROLLERS = ("landing", "feedback", "feedforward")
 
 
+#: Gain α of the velocity observer (per control period): its time constant is about
+#: period / α.
+OBSERVER_ALPHA = 0.2
+#: The velocity estimates with an encoder.
+VELOCITY_ESTIMATES = ("observer", "difference")
+
+
 def simulate(
     plan: Plan,
     controller: str = "landing",
@@ -96,6 +103,7 @@ def simulate(
     inertia_error: float = 0.0,
     torque_noise: float = 0.0,
     encoder_resolution: float = 0.0,
+    velocity: str = "difference",
     period: float = 1e-3,
     settle: float = 0.5,
     max_time: float | None = None,
@@ -114,8 +122,13 @@ def simulate(
         passive_error: Added to the passive angle of the initial state, rad.
         mass_error, inertia_error: See :func:`perturbed`.
         torque_noise: Standard deviation of Gaussian noise on each active torque, N m.
-        encoder_resolution: Angles are measured to this resolution (rad; 0: exact); velocities
-            are then low-passed differences of measured angles.
+        encoder_resolution: Angles are measured to this resolution (rad; 0: exact), and
+            velocities estimated from them (``velocity``).
+        velocity: How, with an encoder: ``"difference"`` (default: low-passed differences of
+            measured angles, 5 ms) or ``"observer"`` (a model-based α-β observer: the angles
+            and rates predicted over each period by the controller's model under the applied
+            torques, corrected by the measured angles with gains :data:`OBSERVER_ALPHA`,
+            β = α² / (2 − α)).
         period: Control period, s (zero-order hold), 1 kHz by default.
         settle: Time simulated after the controller finished, s.
         max_time: Stop here at the latest (default: 3× the plan's total + 5 s).
@@ -123,6 +136,9 @@ def simulate(
     """
     if not period > 0:
         raise InputError(f"control period must be positive, got {period}")
+    if velocity not in VELOCITY_ESTIMATES:
+        raise InputError(f"unknown velocity estimate {velocity!r}: use "
+                         f"{' or '.join(VELOCITY_ESTIMATES)}")
     model_robot = plan.robot
     true_robot = (perturbed(model_robot, mass_error=mass_error, inertia_error=inertia_error)
                   if (mass_error or inertia_error) else model_robot)
@@ -156,6 +172,8 @@ def simulate(
     meas_prev = None
     vel_est = dtheta.copy()
     alpha = period / (0.005 + period)
+    obs_q, obs_v = theta.copy(), dtheta.copy()  # the observer's state
+    a_obs, b_obs = OBSERVER_ALPHA, OBSERVER_ALPHA**2 / (2.0 - OBSERVER_ALPHA)
     rows_t, rows_q, rows_dq, rows_ddq, rows_tau = [], [], [], [], []
     rows_e, rows_de, rows_law, rows_phase = [], [], [], []
     t, finished_at = 0.0, None
@@ -163,13 +181,24 @@ def simulate(
     while True:
         if encoder_resolution > 0:
             meas = encoder_resolution * np.round(theta / encoder_resolution)
-            if meas_prev is not None:
-                vel_est = (1 - alpha) * vel_est + alpha * (meas - meas_prev) / period
-            meas_prev = meas
-            th_m, dth_m = meas, vel_est
+            if velocity == "observer":
+                if k > 0:
+                    r = meas - obs_q
+                    obs_q = obs_q + a_obs * r
+                    obs_v = obs_v + (b_obs / period) * r
+                th_m, dth_m = obs_q.copy(), obs_v.copy()
+            else:
+                if meas_prev is not None:
+                    vel_est = (1 - alpha) * vel_est + alpha * (meas - meas_prev) / period
+                meas_prev = meas
+                th_m, dth_m = meas, vel_est
         else:
             th_m, dth_m = theta, dtheta
         tau = ctrl.command(t, th_m, dth_m, hold=period)
+        if encoder_resolution > 0 and velocity == "observer":  # predicted to the next sample
+            a_hat = model_robot.forward_dynamics(obs_q, obs_v, tau)
+            obs_q = obs_q + period * obs_v + 0.5 * period**2 * a_hat
+            obs_v = obs_v + period * a_hat
         if torque_noise > 0:
             tau[model_robot.a] += rng.normal(scale=torque_noise, size=model_robot.a.size)
         dd = accel(theta, dtheta, tau)

@@ -226,3 +226,17 @@ def test_swing_c_is_planned_ahead_from_the_predicted_end_state(arm, monkeypatch)
     assert all(r.budget == latency for r in at_end.replans)
     with pytest.raises(nonholo.InputError, match="lookahead"):
         Landing(lookahead=-0.1)
+
+
+def test_a_velocity_observer_keeps_a_coarse_encoder_from_ruining_the_landing(arm):
+    """A 16-bit encoder: differenced angles give rates so noisy that the identification and
+    the landing fail (over a radian off); the model-based observer keeps the error to about
+    a centiradian."""
+    plan = nonholo.plan(arm, [0, 0], (1.07, -0.93))
+    kw = dict(mass_error=0.05, passive_error=0.05, encoder_resolution=TWO_PI / 2**16)
+    diff = simulate(plan, velocity="difference", **kw)
+    obs = simulate(plan, velocity="observer", **kw)
+    assert diff.final_error > 0.5
+    assert obs.final_error < 0.02 and obs.final_error < diff.final_error / 20
+    with pytest.raises(nonholo.InputError, match="velocity estimate"):
+        simulate(plan, velocity="kalman", **kw)

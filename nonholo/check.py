@@ -186,7 +186,7 @@ def closest_along(plan: Plan, rate: float = CLEARANCE_RATE) -> Closest | None:
     world = c.world  # type: ignore[attr-defined]
     t = np.linspace(0.0, plan.durations.total,
                     max(2, int(np.ceil(plan.durations.total * rate)) + 1))
-    return world.clear(plan.sample(t).q)
+    return world.clear(plan.sample(t).q, at=lambda u: plan.sample(u).q, params=t)
 
 
 #: Limits are checked on the sampled motion at this many samples per second (at most
@@ -359,12 +359,20 @@ def passes(check: Check) -> bool:
     return check.defect <= DEFECT_TOL and check.defect_rate <= DEFECT_RATE_TOL
 
 
+def keeps_clearance(plan: Plan, check: Check) -> bool:
+    """The plan's motion keeps its clearance (:class:`~nonholo.collision.Clearance`), as its
+    check measured it; True for a plan without collision checking."""
+    c = plan.constraints.of(Clearance)
+    return c is None or not np.isfinite(check.clearance) or \
+        check.clearance >= c.clearance - 1e-9  # type: ignore[attr-defined]
+
+
 def verified(plan: Plan, problem: Problem, found: Found, rate: float = REPLAY_RATE) -> Plan:
     """``plan`` with its check when it is exact; otherwise the first of the search's other
     candidate postures (integrated in full, best first, away from those that failed) whose
     plan is. If none is, refuse: never a silently wrong plan. ``rate``: see :func:`verify`."""
     first = verify(plan, rate)
-    if passes(first):
+    if passes(first) and keeps_clearance(plan, first):
         if first.sensitive:
             log.info("the plan is exact but sensitive: it amplifies a start error %.3g-fold; "
                      "run it closed loop", first.amplification)
@@ -384,7 +392,7 @@ def verified(plan: Plan, problem: Problem, found: Found, rate: float = REPLAY_RA
                                       plan.search, (plan.swing_a.profile, plan.swing_b.profile)),
                            finer)
             check = verify(alt, rate)
-            if passes(check):
+            if passes(check) and keeps_clearance(alt, check):
                 log.info("the plan is exact when integrated with RK4 at %d steps",
                          finer.integrator.steps)
                 return alt.with_check(check)
@@ -409,13 +417,20 @@ def verified(plan: Plan, problem: Problem, found: Found, rate: float = REPLAY_RA
                                       path_a.rows(slice(i, i + 1)), path_b.rows(slice(i, i + 1)),
                                       report), problem)
             check = verify(alt, rate)
-            if passes(check):
+            if passes(check) and keeps_clearance(alt, check):
                 log.info("the posture %s passes its check (%.4g s instead of %.4g s)",
                          np.round(cands[i], 4).tolist(), alt.durations.total,
                          plan.durations.total)
                 return alt.with_check(check)
             failed.append(cands[i])
     d = plan.durations
+    if passes(first):  # exact, but closer than the clearance along the sampled motion
+        c = plan.constraints.of(Clearance)
+        raise NoPlanError(
+            f"the plan found comes {first.clearance * 100:.3g} cm close ({first.clearance_pair})"
+            f" along its motion, within the clearance of {c.clearance * 100:.3g} cm "  # type: ignore[union-attr]
+            f"(and {len(failed) - 1} other postures failed too): try another goal or a smaller "
+            "--clearance")
     raise NoPlanError(
         f"the plan found fails its own check: re-simulated by forward dynamics from its own "
         f"states, a segment lands {first.defect:.2g} rad and {first.defect_rate:.2g} rad/s off "

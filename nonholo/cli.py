@@ -546,7 +546,7 @@ def _scene(args: argparse.Namespace) -> Any:
     else:
         try:
             floor = _number(args.floor)
-        except (ValueError, SyntaxError):
+        except (ValueError, SyntaxError, ZeroDivisionError, OverflowError):
             raise InputError(f"--floor takes a height in m, auto or none, got {args.floor!r}") \
                 from None
     if not (np.isfinite(args.clearance) and args.clearance >= 0):

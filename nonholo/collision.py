@@ -32,7 +32,7 @@ import pinocchio as pin
 
 from .constraints import Constraint, FreeRotation, Resolution
 from .constants import TWO_PI
-from .errors import CollisionError, InputError, NoPlanError
+from .errors import CollisionError, InputError, NonholoError, NoPlanError
 from .integrate import PassivePath
 from .model import UnderactuatedRobot
 from .swing import Swing
@@ -42,6 +42,8 @@ log = logging.getLogger(__name__)
 #: A segment of a path is halved no further once it moves no point of the robot more than
 #: this, m.
 MIN_STEP = 0.001
+#: How a refusal names the joint-origin test's pair.
+FLOOR_TEST = "a joint origin – floor"
 #: Default clearance, m.
 CLEARANCE = 0.01
 #: The floor: a box this thick under its surface, this wide, m.
@@ -291,22 +293,24 @@ class CollisionWorld:
             if isinstance(g.geometry, coal.BVHModelBase):
                 g.geometry.buildConvexRepresentation(False)
                 g.geometry = g.geometry.convex
-        geom.addAllCollisionPairs()
-        if robot.srdf_path is not None:
-            pin.removeCollisionPairs(full, geom, str(robot.srdf_path))
-        else:  # links joined by a joint touch by design
-            for k in reversed(range(len(geom.collisionPairs))):
-                cp = geom.collisionPairs[k]
-                a = geom.geometryObjects[cp.first].parentJoint
-                b = geom.geometryObjects[cp.second].parentJoint
-                if a == b or full.parents[a] == b or full.parents[b] == a:
-                    geom.removeCollisionPair(cp)
         if robot.locked:
             ids, q_ref = lock_reference(full, robot.locked)
             model, geom = pin.buildReducedModel(unambiguous(full, robot.locked), geom, ids,
                                                 q_ref)
         else:
             model = full
+        geom.addAllCollisionPairs()
+        if robot.srdf_path is not None:
+            pin.removeCollisionPairs(model, geom, str(robot.srdf_path))
+        for k in reversed(range(len(geom.collisionPairs))):
+            cp = geom.collisionPairs[k]
+            a = geom.geometryObjects[cp.first].parentJoint
+            b = geom.geometryObjects[cp.second].parentJoint
+            # one body (after locking too) never moves against itself; without an SRDF, links
+            # joined by a joint touch by design
+            if a == b or (robot.srdf_path is None
+                          and (model.parents[a] == b or model.parents[b] == a)):
+                geom.removeCollisionPair(cp)
         if [model.names[i] for i in range(1, model.njoints)] != robot.joint_names:
             raise InputError(f"robot '{robot.name}': its URDF's joints are not its model's")
         self.robot = robot
@@ -338,7 +342,7 @@ class CollisionWorld:
         for o in scene.obstacles:
             e = geom.addGeometryObject(pin.GeometryObject(o.name, 0, 0, o.placement,
                                                           o.geometry()))
-            for i in range(self.robot_geoms):
+            for i in moving:  # the base's own geometry does not move: a table may hold it
                 geom.addCollisionPair(pin.CollisionPair(i, e))
         self.scene = scene
         self.geom = geom
@@ -347,34 +351,55 @@ class CollisionWorld:
                       f"{geom.geometryObjects[cp.second].name}" for cp in geom.collisionPairs]
         self._first = np.array([cp.first for cp in geom.collisionPairs], dtype=int)
         self._second = np.array([cp.second for cp in geom.collisionPairs], dtype=int)
-        self.reach = self._reach(data)
         # each joint's axis in its own frame and whether it turns (else it slides)
         self._axes = []
         for j in range(1, model.njoints):
             S = np.asarray(data.joints[j].S).reshape(6, -1)[:, 0]  # motion subspace
             turns = bool(np.linalg.norm(S[3:]) > 0.5)
             self._axes.append((S[3:] if turns else S[:3], turns))
+        self.reach = self._reach(data)
 
     @staticmethod
     def _lowest(geom: pin.GeometryModel, i: int, data: pin.Data) -> float:
-        pts = _points(geom.geometryObjects[i])
-        m = geom.geometryObjects[i].placement
-        parent = data.oMi[geom.geometryObjects[i].parentJoint]
-        world = _act(parent * m, pts) if pts.size else np.zeros((1, 3))
-        return float(world[:, 2].min())
+        """The lowest point (world z, m) of geometry ``i`` at the configuration of ``data``:
+        exact for spheres, cylinders and capsules, over the vertices otherwise."""
+        import coal
+
+        g = geom.geometryObjects[i]
+        M = data.oMi[g.parentJoint] * g.placement
+        shape, cz = g.geometry, float(M.translation[2])
+        if isinstance(shape, coal.Sphere):
+            return cz - shape.radius
+        if isinstance(shape, (coal.Cylinder, coal.Capsule)):
+            az = abs(float(np.asarray(M.rotation)[2, 2]))  # the axis' vertical component
+            side = (shape.radius if isinstance(shape, coal.Capsule)
+                    else shape.radius * math.sqrt(max(0.0, 1.0 - az * az)))
+            return cz - shape.halfLength * az - side
+        pts = _points(g)
+        return float(_act(M, pts)[:, 2].min()) if pts.size else cz
 
     def _reach(self, data: pin.Data) -> np.ndarray:
-        """(G, n) R_gj: the farthest geometry g's points are from joint j's origin, for the
-        joints that move it (0 for the others and for the scene), m."""
+        """(G, n) R_gj, in every configuration: how far geometry g's points can be from
+        joint j's origin when j turns (its own radius about its parent joint, plus the
+        lengths of the joint placements in between, plus the travel of prismatic joints in
+        between), or 1 when j slides (every point then moves by the slide); 0 for joints
+        that do not move g and for the scene. So a point of g moves at most
+        Σ_j |Δθ_j| R_gj between two configurations."""
         model, geom = self.model, self.geom
         reach = np.zeros((geom.ngeoms, self.robot.n))
+        travel = np.where(np.isfinite(self.robot.upper - self.robot.lower),
+                          self.robot.upper - self.robot.lower, 10.0)
         for i in range(self.robot_geoms):
             g = geom.geometryObjects[i]
-            world = _act(data.oMi[g.parentJoint] * g.placement, _points(g))
+            own = float(np.linalg.norm(_act(g.placement, _points(g)), axis=1).max())
+            length = own  # from the origin of the joint at hand to g's farthest point
             j = g.parentJoint
             while j > 0:
-                o = data.oMi[j].translation
-                reach[i, j - 1] = float(np.linalg.norm(world - o, axis=1).max())
+                _, turns = self._axes[j - 1]
+                reach[i, j - 1] = length if turns else 1.0
+                length += float(np.linalg.norm(model.jointPlacements[j].translation))
+                if not turns:
+                    length += float(travel[j - 1])
                 j = model.parents[j]
         return reach
 
@@ -432,7 +457,8 @@ class CollisionWorld:
         return np.abs(np.diff(theta, axis=0)) @ self.reach.T
 
     def clear(self, theta: np.ndarray, target: float | None = None, tol: float = 1e-3,
-              max_points: int = 50_000) -> Closest:
+              max_points: int = 50_000, at: Any = None, params: np.ndarray | None = None
+              ) -> Closest:
         """The smallest distance along the path through ``theta`` (N, n), between its
         samples too (the module's bound): segments whose bound falls short are halved, only
         there, until it holds or a segment moves no point more than :data:`MIN_STEP`.
@@ -440,8 +466,13 @@ class CollisionWorld:
         With ``target`` (a clearance, m), refining stops once the bound is at least
         ``target`` everywhere (the path keeps it) or a sample is closer (it does not): the
         result is then a proof, not the minimum. Without, the result is the minimum to
-        within ``tol`` (m)."""
+        within ``tol`` (m).
+
+        ``at`` maps path parameters to configurations ((K,) -> (K, n)) and ``params`` (N,)
+        are those of ``theta``'s rows: a halved segment then gets its point on the path
+        (at the parameter's midpoint), not on the straight line between its ends."""
         pts = np.atleast_2d(np.asarray(theta, dtype=float))
+        par = None if params is None else np.asarray(params, dtype=float)
         d = self.distances(pts)
         while pts.shape[0] > 1:
             m = self.motion(pts)
@@ -453,7 +484,12 @@ class CollisionWorld:
             if not need.any() or pts.shape[0] >= max_points:
                 break
             idx = np.flatnonzero(need)
-            mids = 0.5 * (pts[idx] + pts[idx + 1])
+            if at is not None and par is not None:
+                mid_par = 0.5 * (par[idx] + par[idx + 1])
+                mids = np.atleast_2d(at(mid_par))
+                par = np.insert(par, idx + 1, mid_par)
+            else:
+                mids = 0.5 * (pts[idx] + pts[idx + 1])
             pts = np.insert(pts, idx + 1, mids, axis=0)
             d = np.insert(d, idx + 1, self.distances(mids), axis=0)
         k, p = np.unravel_index(int(np.argmin(d)), d.shape)
@@ -540,17 +576,19 @@ class Clearance(Constraint):
     def _note(self, c: Closest) -> None:
         self.rejected[c.pair] = self.rejected.get(c.pair, 0) + 1
 
-    def path_ok(self, theta: np.ndarray, resolution: Resolution) -> bool:
-        """Whether the path through ``theta`` (N, n) keeps the clearance."""
+    def path_ok(self, theta: np.ndarray, resolution: Resolution, at: Any = None,
+                params: np.ndarray | None = None) -> bool:
+        """Whether the path through ``theta`` (N, n) keeps the clearance (``at`` and
+        ``params``: see :meth:`CollisionWorld.clear`)."""
         w = self.world
-        if resolution is Resolution.COARSE:
-            return not bool(w.below_floor(theta, self.clearance).any())
-        if w.below_floor(theta, 0.0).any():
-            self.rejected["a joint origin – floor"] = self.rejected.get(
-                "a joint origin – floor", 0) + 1
-            return False
+        if resolution is Resolution.COARSE or w.below_floor(theta, 0.0).any():
+            if w.below_floor(theta, self.clearance if resolution is Resolution.COARSE
+                             else 0.0).any():
+                self.rejected[FLOOR_TEST] = self.rejected.get(FLOOR_TEST, 0) + 1
+                return False
+            return True
         self.checked += 1
-        c = w.clear(theta, self.clearance)
+        c = w.clear(theta, self.clearance, at=at, params=params)
         if c.distance < self.clearance:
             self._note(c)
             return False
@@ -572,9 +610,22 @@ class Clearance(Constraint):
         theta[:, :, robot.p] = th_p
         if resolution is Resolution.COARSE:  # one batch: the joint origins only
             low = self.world.below_floor(theta.reshape(-1, robot.n), self.clearance)
-            return ~low.reshape(B, s.size).any(axis=1)
+            ok = ~low.reshape(B, s.size).any(axis=1)
+            if not ok.all():
+                self.rejected[FLOOR_TEST] = self.rejected.get(FLOOR_TEST, 0) + int((~ok).sum())
+            return ok
         for b in range(B):
-            out[b] = self.path_ok(theta[b], resolution)
+            spline = path.spline(b)
+            start, delta = swing.start[b], swing.delta[b]
+
+            def at(u: np.ndarray, spline: Any = spline, start: np.ndarray = start,
+                   delta: np.ndarray = delta) -> np.ndarray:
+                q = np.empty((u.size, robot.n))
+                q[:, robot.a] = start[None] + swing.profile.f(u)[:, None] * delta[None]
+                q[:, robot.p] = spline(u)
+                return q
+
+            out[b] = self.path_ok(theta[b], resolution, at, s)
         return out
 
     def free_kappa(self, robot: UnderactuatedRobot, rotation: FreeRotation,
@@ -590,14 +641,21 @@ class Clearance(Constraint):
                 ahead = ahead % TWO_PI
             if ahead <= 0:
                 continue
-            sweep = min(ahead, TWO_PI)
             pts = 8 if resolution is Resolution.COARSE else 2
-            angles = a0 + np.sign(rate) * np.linspace(0.0, sweep, pts)
-            theta = np.empty((pts, robot.n))
-            theta[:, robot.a] = rotation.mid[b][None]
-            theta[:, robot.p] = angles
-            if not self.path_ok(theta, resolution):
+
+            def clear(sweep: float) -> bool:
+                theta = np.empty((pts, robot.n))
+                theta[:, robot.a] = rotation.mid[b][None]
+                theta[:, robot.p] = a0 + np.sign(rate) * np.linspace(0.0, sweep, pts)
+                return self.path_ok(theta, resolution)
+
+            if not clear(min(ahead, TWO_PI)):
                 k[b] = 0.0
+            elif rotation.wrap and rotation.min_free > 0 and ahead < TWO_PI:
+                # connect() adds a turn where the short way is quicker than min_free: allowed
+                # only if the whole turn is clear, else κ_A is kept slow enough not to need it
+                if not clear(TWO_PI):
+                    k[b] = ahead / (abs(rate) * rotation.min_free)
         return k
 
     def check_point(self, robot: UnderactuatedRobot, theta: np.ndarray, what: str) -> None:
@@ -635,6 +693,8 @@ def world_for(robot: UnderactuatedRobot, scene: Scene | None) -> CollisionWorld 
         return None
     try:
         return _cached_world(robot, scene)
+    except NonholoError:
+        raise
     except (ValueError, RuntimeError) as exc:  # Pinocchio or coal cannot build the geometry
         why = " ".join(str(exc).split())
         if scene != Scene():
@@ -662,8 +722,12 @@ def no_clear_posture(c: Clearance, base: NoPlanError) -> NoPlanError:
     """A refusal that names the pairs that ruled the postures out (a
     :class:`~nonholo.errors.CollisionError` when some were)."""
     who = c.refusal()
-    if not who:
-        return base
+    text = str(base)
+    # a collision error where the collision test decided: the candidates that passed the
+    # ranking failed in full, or the ranking's reasons name the joint-origin test
+    if not who or not ("checked in full" in text or "swing_clear" in text):
+        return NoPlanError(f"{text}; the collision check also ruled candidates out: {who}"
+                           if who else text)
     top = max(c.rejected.items(), key=lambda kv: kv[1])[0]
     return CollisionError(f"{base}; the collision check ruled candidates out, closest pairs: "
                           f"{who}", top)

@@ -75,13 +75,15 @@ class Resolution(Enum):
 class FreeRotation:
     """The free rotations of a batch of B candidates (Sec. 3.2): the active joints hold
     ``mid`` (B, n-1) rad while the passive joint turns from ``theta_pA`` towards ``theta_pB``
-    (B,) rad at κ_A ``rate_pA`` (B,; dθ_pA/ds, rad); ``wrap``: it may pass through 2π."""
+    (B,) rad at κ_A ``rate_pA`` (B,; dθ_pA/ds, rad); ``wrap``: it may pass through 2π, and
+    then takes a turn more where the shorter way would last less than ``min_free`` (s)."""
 
     mid: np.ndarray
     theta_pA: np.ndarray
     rate_pA: np.ndarray
     theta_pB: np.ndarray
     wrap: bool
+    min_free: float = 0.0
 
 
 def _inf(B: int) -> np.ndarray:

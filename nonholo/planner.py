@@ -9,9 +9,10 @@ against an independent simulation (:mod:`nonholo.check`).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import logging
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from typing import Any
 
 import numpy as np
@@ -21,7 +22,7 @@ from .collision import CLEARANCE, Clearance, Scene, no_clear_posture, world_for
 from .check import verify as check_plan
 from .constants import DEFAULT_STEPS, PAPER_MAX_ACC
 from .constraints import Constraint, ConstraintSet, VelocityLimit, make_constraints
-from .errors import InputError, NoPlanError
+from .errors import CollisionError, InputError, NoPlanError
 from .integrate import RK4, Integrator
 from .model import UnderactuatedRobot
 from .problem import Problem, SwingACache
@@ -191,14 +192,9 @@ def plan(
                             float(replay_rate))
     problem = problem_with(profiles)
     cycloid = problem_with((CYCLOID, CYCLOID)) if family is not None else None
-    try:
+    with _collisions_named(cons):
         found = (robust_search(problem, options, uncertainty, _variants(family))
                  if uncertainty is not None else search(problem, options, family, cycloid))
-    except NoPlanError as err:
-        clear = cons.of(Clearance)
-        if clear is None:
-            raise
-        raise no_clear_posture(clear, err) from None  # type: ignore[arg-type]
     result = _built(problem, found)
     if result.durations.total > SLOW:
         log.warning("the plan takes %.4g s: %s", result.durations.total, slow_reason(result))
@@ -213,6 +209,18 @@ def _variants(family: type | None) -> list[tuple[Profile, Profile]] | None:
     if family is None or family is Cycloid:
         return None
     return [(p, p) for p in _family_grid(family)]
+
+
+@contextlib.contextmanager
+def _collisions_named(cons: ConstraintSet) -> Iterator[None]:
+    """A search's refusal, with the collision pairs that ruled postures out named."""
+    try:
+        yield
+    except NoPlanError as err:
+        clear = cons.of(Clearance)
+        if clear is None or isinstance(err, CollisionError):
+            raise
+        raise no_clear_posture(clear, err) from None  # type: ignore[arg-type]
 
 
 def _check_start_rate(cons: ConstraintSet, rate: float) -> None:
@@ -245,7 +253,8 @@ def plan_turning(problem: Problem, options: SearchOptions, start_rate: float,
         tries.append(dataclasses.replace(
             problem, integrator=problem.integrator.with_steps(4 * problem.integrator.steps)))
     for prob in tries:
-        finalists, report = search_turning(prob, options)
+        with _collisions_named(prob.constraints):
+            finalists, report = search_turning(prob, options)
         for fin in finalists:
             try:
                 result = _built(prob, turning_found(prob, fin, report))
@@ -285,10 +294,11 @@ def replan(plan: Plan, start: Any, *, start_rate: float = 0.0,
     if start_rate:
         return plan_turning(problem, options, start_rate, verify, replay_rate)
     family = type(plan.swing_a.profile)
-    found = (robust_search(problem, options, uncertainty,
-                           None if family is Cycloid else
-                           [problem.profiles, *_variants(family)])
-             if uncertainty is not None else search(problem, options))
+    with _collisions_named(cons):
+        found = (robust_search(problem, options, uncertainty,
+                               None if family is Cycloid else
+                               [problem.profiles, *_variants(family)])
+                 if uncertainty is not None else search(problem, options))
     result = _built(problem, found)
     return verified(result, problem, found, replay_rate) if verify else result
 

@@ -212,7 +212,7 @@ class Problem:
         th_b, rate_b = path_b.theta[:, 0], path_b.dtheta[:, 0]
         k_sw = cons.swing_kappa(sw_a, path_a, "a", res)
         k_a = np.minimum(k_sw, cons.free_kappa(
-            FreeRotation(m, th_a, rate_a, th_b, self.wrap), res))
+            FreeRotation(m, th_a, rate_a, th_b, self.wrap, self.min_free), res))
         in_a = cons.swing_ok(m, path_a, "a", sw_a, res)
         return Ends(m, th_a, rate_a, th_b, rate_b, k_a, k_b, path_a, path_b,
                     kappa_a_swing=k_sw, inside_a=in_a, inside_b=in_b)

@@ -485,7 +485,8 @@ def refusal_reasons(problem: Problem, cands: np.ndarray) -> dict[str, int]:
         ("fail the sign condition (passive rates of opposite signs after Swing A and before "
          "Swing B, Sec. 3.2)", ~same_sign),
         ("take the passive joint outside its position limits in a swing", ~passive_in),
-        ("are ruled out by a constraint of yours (its swing_ok)", ~e.inside),
+        ("are ruled out by a constraint's swing_ok or swing_clear (a joint origin under the "
+         "floor, or a constraint of yours)", ~e.inside),
         ("would turn the passive joint through its limits in the free rotation",
          np.full(len(cands), not problem.wrap) & (ahead < -1e-12)),
         ("allow no time-scaling within the limits (a torque limit that gravity alone "
@@ -569,7 +570,7 @@ def _search_exhaustive(problem: Problem, options: SearchOptions) -> Found:
     order = np.argsort(totals, kind="stable")[:feasible]
     # The best in full; where a constraint read only in full rules it out (a collision on
     # the path), the next ones, a batch at a time.
-    for lo in range(0, min(feasible, MORE_FINALISTS), 8):
+    for lo in (0, *range(1, min(feasible, MORE_FINALISTS), 8)):
         batch = order[lo:lo + 8] if lo else order[:1]
         conn, path_a, path_b = problem.evaluate(cands[batch], table=True)
         j = int(np.argmin(conn.total))
@@ -612,6 +613,7 @@ def _search_several(problem: Problem, options: SearchOptions, family: type | Non
     fin = np.concatenate([best[None], cands[order[: min(options.finalists, feasible)]]])
     e = problem.ends(fin, table=True)
     fin_conn = problem.connect(e)
+    first_totals = fin_conn.total
     j = int(np.argmin(fin_conn.total))
     # A constraint read only in full (a collision on the path) may rule all of them out:
     # the next ranked candidates then, a batch at a time.
@@ -642,8 +644,8 @@ def _search_several(problem: Problem, options: SearchOptions, family: type | Non
                 mid, conn, path_a, path_b, chosen = at, c2, e2.path_a, e2.path_b, (pa, pb)
         method += f", then {family.__name__} profiles ranked at the best postures"
     report = SearchReport(method=method, candidates=len(cands), feasible=feasible,
-                          best_grid_total=float(np.min(fin_conn.total[1:]))
-                          if fin_conn.total.size > 1 else float(fin_conn.total[0]),
+                          best_grid_total=float(np.min(first_totals[1:]))
+                          if first_totals.size > 1 else float(first_totals[0]),
                           refined_total=float(conn.total[0]), evaluations=problem.evaluations)
     return Found(mid, conn, path_a, path_b, chosen, report, cands)
 

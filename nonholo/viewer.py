@@ -164,7 +164,9 @@ def _draw_scene(node: Any, plan: Plan, reach: float, centre: np.ndarray) -> int:
                  # meshcat's cylinder is along y, coal's along z
                  "cylinder": lambda: mg.Cylinder(s[1], s[0]),
                  "capsule": lambda: mg.Cylinder(s[1] + 2 * s[0], s[0])}.get(o.shape)
-        obj = shape() if shape is not None else mg.StlMeshGeometry.from_file(o.path)
+        meshes = {".obj": mg.ObjMeshGeometry, ".dae": mg.DaeMeshGeometry}
+        obj = (shape() if shape is not None else meshes.get(
+            Path(o.path).suffix.lower(), mg.StlMeshGeometry).from_file(o.path))
         T = o.placement.homogeneous
         if o.shape in ("cylinder", "capsule"):
             T = T @ mtf.rotation_matrix(np.pi / 2, [1, 0, 0])

@@ -158,7 +158,8 @@ def test_cli_scene_floor_and_clearance(tmp_path, capsys):
                  "--floor", "none"])
     text = capsys.readouterr().out
     assert code == 0 and "clearance" in text and "floor" not in text.split("clearance")[-1]
-    for argv, what in ((["--floor", "low"], "--floor"), (["--clearance", "-1"], "--clearance"),
+    for argv, what in ((["--floor", "low"], "--floor"), (["--floor", "1/0"], "--floor"),
+                       (["--clearance", "-1"], "--clearance"),
                        (["--scene", str(tmp_path / "x.yaml")], "not found")):
         code = main(["plan", "--robot", str(URDF), "--start", "0", "0", "--goal", "1.0", "-2.0",
                      *argv])
@@ -231,3 +232,47 @@ def test_json_is_strict_without_collision_geometry(capsys):
 
     out = json.loads(capsys.readouterr().out, parse_constant=no_constants)
     assert out["check"]["clearance"] is None and out["check"]["clearance_pair"] == ""
+
+
+def test_the_reach_bounds_every_point_in_every_configuration(arm):
+    """Σ_j |Δθ_j| R_gj bounds how far any point of a geometry moves, folded or not."""
+    w = CollisionWorld(arm, Scene(floor=None))
+    from nonholo.collision import _act, _points
+
+    model, data = w.model, w.model.createData()
+    rng = np.random.default_rng(3)
+
+    def points(q: np.ndarray) -> list[np.ndarray]:
+        pin.forwardKinematics(model, data, arm.configuration(q[None])[:, 0])
+        return [_act(data.oMi[g.parentJoint] * g.placement, _points(g))
+                for g in w.geom.geometryObjects[:w.robot_geoms]]
+
+    worst = 0.0
+    for _ in range(200):
+        q = rng.uniform(-np.pi, np.pi, arm.n)
+        dq = rng.uniform(-0.05, 0.05, arm.n)
+        moved = [np.linalg.norm(b - a, axis=1).max() for a, b in zip(points(q), points(q + dq))]
+        bound = np.abs(dq) @ w.reach[:w.robot_geoms].T
+        worst = max(worst, float(np.max(np.array(moved) / np.maximum(bound, 1e-12))))
+    assert worst <= 1.0 + 1e-9
+
+
+def test_a_free_rotation_that_would_take_a_turn_more_is_kept_short(arm):
+    """With min_free, connect() adds a turn where the short way is too quick: through an
+    obstacle, κ_A is bounded so that the short way lasts min_free instead."""
+    from nonholo.constraints import FreeRotation
+
+    ball = sphere(0.03, [0.3, 0.2, 0.025], name="ball")  # on link 2 at θ_p = π/2
+    c = Clearance(CollisionWorld(arm, Scene(floor=None, obstacles=(ball,))))
+    rot = lambda min_free: FreeRotation(np.array([[0.0]]), np.array([0.0]), np.array([2.0]),
+                                        np.array([0.1]), True, min_free)
+    fine = nonholo.Resolution.FINE
+    assert np.isinf(c.free_kappa(arm, rot(0.0), fine)[0])
+    assert c.free_kappa(arm, rot(0.5), fine)[0] == pytest.approx(0.1 / (2.0 * 0.5))
+
+
+def test_a_table_under_the_base_does_not_block_it(arm):
+    table = box([1.0, 1.0, 0.1], [0.0, 0.0, -0.09], name="table")  # the base sits on it
+    p = nonholo.plan(arm, [0, 0], (1.0, -2.0), scene=Scene(floor=None, obstacles=(table,)))
+    assert p.check.clearance >= CLEAR and "table" in " ".join(
+        CollisionWorld(arm, Scene(floor=None, obstacles=(table,))).pairs)

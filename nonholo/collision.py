@@ -279,26 +279,16 @@ class CollisionWorld:
     def __init__(self, robot: UnderactuatedRobot, scene: Scene | None = None) -> None:
         import coal
 
-        from .robots import lock_reference, unambiguous
+        from .robots import urdf_geometry
 
         scene = scene or Scene()
-        if robot.urdf_path is None:
-            raise InputError(f"robot '{robot.name}' has no URDF to read collision geometry from")
-        full = pin.buildModelFromUrdf(str(robot.urdf_path))
-        geom = pin.buildGeomFromUrdf(full, str(robot.urdf_path), pin.GeometryType.COLLISION,
-                                     package_dirs=list(robot.package_dirs))
+        model, geom = urdf_geometry(robot, "collision")
         if geom.ngeoms == 0:
             raise InputError(f"robot '{robot.name}' has no collision geometry in its URDF")
         for g in geom.geometryObjects:
             if isinstance(g.geometry, coal.BVHModelBase):
                 g.geometry.buildConvexRepresentation(False)
                 g.geometry = g.geometry.convex
-        if robot.locked:
-            ids, q_ref = lock_reference(full, robot.locked)
-            model, geom = pin.buildReducedModel(unambiguous(full, robot.locked), geom, ids,
-                                                q_ref)
-        else:
-            model = full
         geom.addAllCollisionPairs()
         if robot.srdf_path is not None:
             pin.removeCollisionPairs(model, geom, str(robot.srdf_path))
@@ -315,11 +305,8 @@ class CollisionWorld:
             raise InputError(f"robot '{robot.name}': its URDF's joints are not its model's")
         self.robot = robot
         self.model = model
-        self.data = model.createData()
-        #: The first ``self_pairs`` pairs are between the robot's links.
-        self.self_pairs = len(geom.collisionPairs)
+        self.data = data = model.createData()
         self.robot_geoms = geom.ngeoms
-        data = model.createData()
         q0 = robot.configuration(np.zeros(robot.n)[None])[:, 0]
         pin.framesForwardKinematics(model, data, q0)
         # The floor, at the lowest point of the base's own geometry when automatic.
@@ -357,7 +344,7 @@ class CollisionWorld:
             S = np.asarray(data.joints[j].S).reshape(6, -1)[:, 0]  # motion subspace
             turns = bool(np.linalg.norm(S[3:]) > 0.5)
             self._axes.append((S[3:] if turns else S[:3], turns))
-        self.reach = self._reach(data)
+        self.reach = self._reach()
 
     @staticmethod
     def _lowest(geom: pin.GeometryModel, i: int, data: pin.Data) -> float:
@@ -378,7 +365,7 @@ class CollisionWorld:
         pts = _points(g)
         return float(_act(M, pts)[:, 2].min()) if pts.size else cz
 
-    def _reach(self, data: pin.Data) -> np.ndarray:
+    def _reach(self) -> np.ndarray:
         """(G, n) R_gj, in every configuration: how far geometry g's points can be from
         joint j's origin when j turns (its own radius about its parent joint, plus the
         lengths of the joint placements in between, plus the travel of prismatic joints in
@@ -474,6 +461,7 @@ class CollisionWorld:
         pts = np.atleast_2d(np.asarray(theta, dtype=float))
         par = None if params is None else np.asarray(params, dtype=float)
         d = self.distances(pts)
+        low = None  # the bound of each segment of the current samples
         while pts.shape[0] > 1:
             m = self.motion(pts)
             low = 0.5 * (d[:-1] + d[1:] - m[:, self._first] - m[:, self._second])
@@ -494,9 +482,7 @@ class CollisionWorld:
             d = np.insert(d, idx + 1, self.distances(mids), axis=0)
         k, p = np.unravel_index(int(np.argmin(d)), d.shape)
         best = Closest(float(d[k, p]), self.pairs[p], int(k))
-        if pts.shape[0] > 1:
-            m = self.motion(pts)
-            low = 0.5 * (d[:-1] + d[1:] - m[:, self._first] - m[:, self._second])
+        if low is not None:  # the loop stops before inserting: ``low`` is the samples' own
             j, q = np.unravel_index(int(np.argmin(low)), low.shape)
             if low[j, q] < best.distance:
                 best = Closest(float(low[j, q]), self.pairs[q], int(j))
@@ -565,10 +551,8 @@ class Clearance(Constraint):
             raise InputError(f"the clearance must be a distance >= 0 in m, got {clearance!r}")
         self.world = world
         self.clearance = float(clearance)
-        #: How often each pair ruled a path out in the fine test (for refusals).
+        #: How often each pair ruled a path out (for refusals).
         self.rejected: dict[str, int] = {}
-        #: Paths given the fine test.
-        self.checked = 0
 
     def reads_table(self, robot: UnderactuatedRobot) -> bool:
         return True
@@ -581,13 +565,12 @@ class Clearance(Constraint):
         """Whether the path through ``theta`` (N, n) keeps the clearance (``at`` and
         ``params``: see :meth:`CollisionWorld.clear`)."""
         w = self.world
-        if resolution is Resolution.COARSE or w.below_floor(theta, 0.0).any():
-            if w.below_floor(theta, self.clearance if resolution is Resolution.COARSE
-                             else 0.0).any():
-                self.rejected[FLOOR_TEST] = self.rejected.get(FLOOR_TEST, 0) + 1
-                return False
+        coarse = resolution is Resolution.COARSE
+        if w.below_floor(theta, self.clearance if coarse else 0.0).any():
+            self.rejected[FLOOR_TEST] = self.rejected.get(FLOOR_TEST, 0) + 1
+            return False
+        if coarse:
             return True
-        self.checked += 1
         c = w.clear(theta, self.clearance, at=at, params=params)
         if c.distance < self.clearance:
             self._note(c)

@@ -212,6 +212,23 @@ def lock_joints(model: pin.Model, lock: Mapping[str, float]) -> pin.Model:
     return pin.buildReducedModel(unambiguous(model, lock), ids, q_ref)
 
 
+def urdf_geometry(robot: UnderactuatedRobot, kind: str) -> tuple[pin.Model, pin.GeometryModel]:
+    """The robot's URDF geometry (``kind``: ``"visual"`` or ``"collision"``) and the Pinocchio
+    model it is placed on, both reduced like the robot's model (its locked joints)."""
+    import pinocchio as pin
+
+    if robot.urdf_path is None:
+        raise InputError(f"robot '{robot.name}' has no URDF to read its {kind} geometry from")
+    gtype = pin.GeometryType.VISUAL if kind == "visual" else pin.GeometryType.COLLISION
+    full = pin.buildModelFromUrdf(str(robot.urdf_path))
+    geom = pin.buildGeomFromUrdf(full, str(robot.urdf_path), gtype,
+                                 package_dirs=list(robot.package_dirs))
+    if not robot.locked:
+        return full, geom
+    ids, q_ref = lock_reference(full, robot.locked)
+    return pin.buildReducedModel(unambiguous(full, robot.locked), geom, ids, q_ref)
+
+
 def unambiguous(model: pin.Model, lock: Mapping[str, float]) -> pin.Model:
     """A copy of ``model`` whose frames named like a locked joint but of another type (a
     link, so100's "gripper") are renamed: ``buildReducedModel`` looks a locked joint's frame

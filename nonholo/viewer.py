@@ -37,19 +37,9 @@ PHASES = tuple(ph.label for ph in Phase)
 
 def visual_geometry(robot: UnderactuatedRobot) -> Any:
     """The robot's URDF visual geometry for its (possibly reduced) Pinocchio model."""
-    import pinocchio as pin
+    from .robots import urdf_geometry
 
-    from .robots import lock_reference, unambiguous
-
-    if robot.urdf_path is None:
-        raise InputError(f"robot '{robot.name}' has no URDF to draw it from")
-    full = pin.buildModelFromUrdf(str(robot.urdf_path))
-    geom = pin.buildGeomFromUrdf(full, str(robot.urdf_path), pin.GeometryType.VISUAL,
-                                 package_dirs=list(robot.package_dirs))
-    if robot.locked:
-        ids, q_ref = lock_reference(full, robot.locked)
-        _, geom = pin.buildReducedModel(unambiguous(full, robot.locked), geom, ids, q_ref)
-    return geom
+    return urdf_geometry(robot, "visual")[1]
 
 
 def _label_png(text: str) -> bytes:

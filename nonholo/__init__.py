@@ -13,7 +13,7 @@ Quick start::
 
 The package is layered, and a module imports only modules below it:
 constants, errors → model, robots → identify → profiles → swing → integrate → constraints →
-connection → problem → search → results → replay → check → planner → feedback → simulate →
+connection → problem → search → results → replay → check → polish → planner → feedback → simulate →
 output, planfile, mjcf, trajectory, maps, plots, viewer → cli.
 """
 
@@ -44,11 +44,13 @@ _EXPORTS = {
     "RobotSpec": "maps", "feasibility_map": "maps",
     "UnderactuatedRobot": "model",
     "plan": "planner", "replan": "planner",
+    "PolishOptions": "polish", "PolishedPlan": "polish", "polish_plan": "polish",
     "Uncertainty": "robust",
     "SwingACache": "problem",
     **{name: "profiles" for name in (
         "CYCLOID", "BangBang", "Cycloid", "Profile", "Trapezoid", "make_profile")},
-    **{name: "results" for name in ("Check", "Durations", "Phase", "Plan", "Samples")},
+    **{name: "results" for name in ("Check", "Durations", "Phase", "Plan", "PolishReport",
+                                    "Samples")},
     "bundled_robots": "robots", "load": "robots", "load_urdf": "robots",
     "SearchOptions": "search",
     "Simulation": "simulate", "simulate": "simulate", "simulate_open_loop": "simulate",
@@ -57,7 +59,7 @@ _EXPORTS = {
 #: The package's modules (``nonholo.check`` and the like work without importing them first).
 _MODULES = frozenset({
     "check", "cli", "collision", "connection", "constants", "constraints", "errors", "feedback",
-    "identify", "integrate", "maps", "mjcf", "model", "output", "planfile", "planner", "plots", "problem",
+    "identify", "integrate", "maps", "mjcf", "model", "output", "planfile", "planner", "plots", "polish", "problem",
     "profiles", "replay", "results", "robots", "robust", "search", "simulate", "swing",
     "trajectory", "turning", "viewer"})
 
@@ -77,10 +79,11 @@ if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerl
     from .maps import RobotSpec, feasibility_map
     from .model import UnderactuatedRobot
     from .planner import plan, replan
+    from .polish import PolishedPlan, PolishOptions, polish_plan
     from .robust import Uncertainty
     from .problem import SwingACache
     from .profiles import CYCLOID, BangBang, Cycloid, Profile, Trapezoid, make_profile
-    from .results import Check, Durations, Phase, Plan, Samples
+    from .results import Check, Durations, Phase, Plan, PolishReport, Samples
     from .robots import bundled_robots, load, load_urdf
     from .search import SearchOptions
     from .simulate import Simulation, simulate, simulate_open_loop

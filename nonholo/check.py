@@ -161,11 +161,13 @@ def verify(plan: Plan, rate: float = REPLAY_RATE) -> Check:
         residual_max=float(np.abs(residual).max()),
         defect=float(np.abs(d_exact[:, :n]).max()),
         defect_rate=float(np.abs(d_exact[:, n:]).max()),
-        final_error=float(np.abs(e_exact[:n]).max()),
+        # Where a replay ends against the goal: the plan's own end (the goal for an exact plan;
+        # a polished motion's integration ends within its landing error) plus the drift.
+        final_error=float(np.abs(x_plan[-1, :n] + e_exact[:n] - plan.goal_unwrapped).max()),
         final_rate=float(np.abs(x_plan[-1, n:] + e_exact[n:]).max()),
         amplification=float(np.linalg.norm(total, 2)),
         replay_rate=float(rate),
-        replay_error=float(np.abs(e_file[:n]).max()),
+        replay_error=float(np.abs(x_plan[-1, :n] + e_file[:n] - plan.goal_unwrapped).max()),
         segments=int(K),
         clearance=closest.distance if closest else float("nan"),
         clearance_pair=closest.pair if closest else "",

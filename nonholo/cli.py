@@ -144,6 +144,15 @@ def _plan_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--optimize-profiles", action="store_true",
                    help="optimise each swing's profile parameters with the posture (bang-bang, "
                         "or trapezoid under --jerk, unless --profile names the family)")
+    p.add_argument("--polish", action="store_true",
+                   help="polish the exact plan into a near-time-optimal motion (a free-time "
+                        "optimal control solve by IPOPT from it; pip install "
+                        "'nonholo[polish]'); kept only if it passes the check and is shorter")
+    p.add_argument("--polish-nodes", type=int, default=None, metavar="N",
+                   help="node intervals of the polish (default 50)")
+    p.add_argument("--polish-turns", action="store_true",
+                   help="also polish from the plan's turn-shifted variants (the passive goal "
+                        "+-2 pi): three solves instead of one")
     p.add_argument("--min-free", type=float, default=0.0, metavar="S",
                    help="shortest free rotation, s (default 0); a margin such as 0.05 keeps "
                         "the feedback from missing the passage through theta_pB under errors")
@@ -464,6 +473,18 @@ def _describe(profile: Profile) -> str:
 
 def _table(result: Plan, elapsed: float) -> str:
     r, d = result.robot, result.durations
+    if result.kind == "polished":
+        rep = result.polish
+        assert rep is not None
+        lines = [
+            f"robot {r.name}: joints {', '.join(r.joint_names)}; passive {r.passive_name}",
+            f"  polished motion       {_fmt(d.total, ' s')}   (the exact plan: "
+            f"{_fmt(rep.exact_total, ' s')}, {100 * (1 - d.total / rep.exact_total):.1f} % "
+            "shorter)",
+            f"  polish                IPOPT {rep.status}, {rep.iterations} iterations, "
+            f"{rep.wall:.2f} s; planned in {elapsed:.2f} s",
+        ]
+        return "\n".join(lines + _check_lines(result))
     lines = [
         f"robot {r.name}: joints {', '.join(r.joint_names)}; passive {r.passive_name}",
         f"  intermediate posture  {np.round(result.intermediate, 4).tolist()} rad "
@@ -485,6 +506,14 @@ def _table(result: Plan, elapsed: float) -> str:
 
     if d.total > SLOW:
         lines.append(f"  slow                  {slow_reason(result)}")
+    if result.polish is not None:
+        lines.append(f"  polish                not used: {result.polish.reason}")
+    return "\n".join(lines + _check_lines(result))
+
+
+def _check_lines(result: Plan) -> list[str]:
+    """The lines of a plan's self-check in :func:`_table`."""
+    lines: list[str] = []
     if result.check is not None:
         c = result.check
         lines.append(f"  check                 exact: re-simulated by forward dynamics, segments "
@@ -499,7 +528,7 @@ def _table(result: Plan, elapsed: float) -> str:
         if c.sensitive:
             lines.append("  advice                the motion is sensitive: run it closed loop "
                          "(nonholo simulate), or sample it faster (--rate)")
-    return "\n".join(lines)
+    return lines
 
 
 def _load_and_plan(args: argparse.Namespace, *, verify: bool) -> tuple[Plan, float]:
@@ -520,6 +549,7 @@ def _load_and_plan(args: argparse.Namespace, *, verify: bool) -> tuple[Plan, flo
                              f"{args.robust}")
         uncertainty = Uncertainty(mass=(-args.robust, args.robust))
     scene = _scene(args)
+    polish = _polish_args(args)
     t0 = time.perf_counter()
     result = plan(robot, args.start, args.goal, max_acc=args.max_acc, torque_limits=torque,
                   velocity_limits=velocity, integrator=_integrator(args),
@@ -530,8 +560,26 @@ def _load_and_plan(args: argparse.Namespace, *, verify: bool) -> tuple[Plan, flo
                                                min_free=args.min_free),
                   verify=verify, start_rate=args.start_rate, uncertainty=uncertainty,
                   replay_rate=args.rate if args.command in ("plan", "simulate") else 1000.0,
-                  scene=scene, clearance=args.clearance)
+                  scene=scene, clearance=args.clearance, polish=polish)
     return result, time.perf_counter() - t0
+
+
+def _polish_args(args: argparse.Namespace) -> Any:
+    """``plan``'s polish of --polish, --polish-nodes and --polish-turns."""
+    from .polish import PolishOptions
+
+    if not args.polish:
+        used = [f for f, v in (("--polish-nodes", args.polish_nodes is not None),
+                               ("--polish-turns", args.polish_turns)) if v]
+        if used:
+            raise InputError(f"{' and '.join(used)} tune the polish: add --polish")
+        return False
+    kw: dict[str, Any] = {}
+    if args.polish_nodes is not None:
+        kw["nodes"] = args.polish_nodes
+    if args.polish_turns:
+        kw["turns"] = (0, -1, 1)
+    return PolishOptions(**kw)
 
 
 def _scene(args: argparse.Namespace) -> Any:

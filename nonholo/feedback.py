@@ -186,6 +186,9 @@ class Controller:
             raise InputError(f"unknown controller '{law}': use feedback or feedforward")
         if start_phase not in ("a", "b"):
             raise InputError(f"unknown start phase '{start_phase}': use a or b")
+        if plan.kind != "exact" and (law == "feedback" or start_phase != "a"):
+            raise InputError("a polished plan has no swings for the Sec. 4 law to track: run "
+                             "it with the landing controller or feed-forward")
         self.plan = plan
         self.robot: UnderactuatedRobot = plan.robot
         self.law = law
@@ -375,7 +378,8 @@ class Controller:
         r, g = self.robot, self.gains
         ref = self.plan.sample(t + self._t_offset)
         self.phase = Phase(int(ref.phase[0]))
-        self.code = LAW_TIME if self.phase in (Phase.SWING_A, Phase.SWING_B) else LAW_HOLD
+        self.code = (LAW_TIME if self.phase in (Phase.SWING_A, Phase.SWING_B, Phase.MOTION)
+                     else LAW_HOLD)
         self.e_p = theta[r.p] - ref.q[0, r.p]
         self.de_p = dtheta[r.p] - ref.dq[0, r.p]
         return (ref.ddq[0, r.a] - g.servo_kp * (theta[r.a] - ref.q[0, r.a])
@@ -546,6 +550,13 @@ class Replan:
     budget: float
 
 
+def _law(plan: Plan) -> str:
+    """The inner law of a plan in the landing controller: Sec. 4 along the swings of an
+    exact plan; feed-forward with the active joints servoed along a polished motion (no
+    swings), whose end the corrections take from."""
+    return "feedback" if plan.kind == "exact" else "feedforward"
+
+
 class LandingController:
     """A closed loop that brings the arm to the goal, at rest, under model errors.
 
@@ -587,7 +598,7 @@ class LandingController:
         cfg = self.settings
         self.fit = (InertialFit(plan.robot, ridge=cfg.ridge, passive_weight=cfg.passive_weight)
                     if cfg.identify else None)
-        self.inner = Controller(plan, "feedback", self.gains)
+        self.inner = Controller(plan, _law(plan), self.gains)
         self.t0 = 0.0
         self.swing_c = 0
         self.corrections = 0
@@ -661,7 +672,7 @@ class LandingController:
 
     def _use(self, plan: Plan, t0: float) -> None:
         """Run ``plan`` from (controller time) ``t0`` on; it holds its start until then."""
-        self.inner = Controller(plan, "feedback", self.gains)
+        self.inner = Controller(plan, _law(plan), self.gains)
         self.t0 = float(t0)
 
     # ---------------------------------------------------------------- decisions
@@ -670,7 +681,8 @@ class LandingController:
         r, cfg, p = self.robot, self.settings, self.plan
         rate = float(dtheta[r.p])
         turning = abs(rate) > cfg.rate_tolerance
-        robust = cfg.uncertainty is not None and not turning
+        # A polished plan is run as it is (a robust re-plan would be an exact one).
+        robust = cfg.uncertainty is not None and not turning and p.kind == "exact"
         if (float(np.abs(theta - p.start).max()) <= cfg.start_tolerance and not turning
                 and not robust):
             return

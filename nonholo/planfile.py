@@ -4,7 +4,9 @@ A file holds the plan's :class:`~nonholo.results.Samples` at a rate (t, q, dq, d
 phase), its s-tables and scalars (Sec. 3.2: κ_A, κ_B, the durations) and the chain's points for
 the top view, so that ``nonholo plot FILE.npz`` needs no robot and no re-planning.
 
-Format 2 stores ``format``; files without it (format 1) still load. SI units, rad.
+Format 2 stores ``format``; files without it (format 1) still load. Format 3 adds ``kind``:
+"exact", or "polished" for a polished motion (:mod:`nonholo.polish`), whose s-tables and κ
+are those of the exact plan it polished. SI units, rad.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from .output import atomic_write_bytes, check_output_path
 from .results import Plan, Samples
 
 #: The version this module writes; it reads this one and every earlier one.
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 _SAMPLES = ("t", "q", "dq", "ddq", "tau", "phase")
 _TABLES = ("s", "s_b", "table_a", "table_b", "active_a", "active_b", "kappa", "durations",
            "points")
@@ -39,6 +41,8 @@ class PlanFile:
         active_a, active_b: (2, m, n-1) θ_a(s) and dθ_a/ds of each swing.
         kappa: (κ_A, κ_B), 1/s; durations: (swing A, free rotation, swing B), s.
         points: (m, k, 3) positions of the joints and the passive link's tip, m.
+        kind: "exact" (two swings) or "polished" (the samples are a polished motion; the
+            tables, κ and swings are the exact plan's it polished).
     """
 
     joints: list[str]
@@ -53,6 +57,7 @@ class PlanFile:
     kappa: np.ndarray
     durations: np.ndarray
     points: np.ndarray
+    kind: str = "exact"
 
     @classmethod
     def from_plan(cls, plan: Plan, rate: float = 1000.0) -> PlanFile:
@@ -73,6 +78,7 @@ class PlanFile:
             kappa=np.array([plan.kappa_a, plan.kappa_b]),
             durations=np.array([d.swing_a, d.free, d.swing_b]),
             points=r.chain_points(smp.q),
+            kind=plan.kind,
         )
 
     def arrays(self) -> dict[str, np.ndarray]:
@@ -80,6 +86,7 @@ class PlanFile:
         out = {k: np.asarray(getattr(self.samples, k)) for k in _SAMPLES}
         out.update({k: np.asarray(getattr(self, k)) for k in _TABLES})
         out["passive"] = np.asarray(self.passive)
+        out["kind"] = np.asarray(self.kind)
         out["format"] = np.asarray(FORMAT_VERSION)
         return out
 
@@ -114,7 +121,8 @@ class PlanFile:
                              "'nonholo plan --out FILE.npz'")
         samples = Samples(**{k: data[k] for k in _SAMPLES})
         return cls(joints=[str(j) for j in data["joints"]], passive=int(data["passive"]),
-                   samples=samples, **{k: data[k] for k in _TABLES})
+                   samples=samples, kind=str(data.get("kind", "exact")),
+                   **{k: data[k] for k in _TABLES})
 
 
 @dataclass(frozen=True)

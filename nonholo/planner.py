@@ -27,6 +27,7 @@ from .integrate import RK4, Integrator
 from .model import UnderactuatedRobot
 from .problem import Problem, SwingACache
 from .profiles import CYCLOID, BangBang, Cycloid, Profile, Trapezoid
+from .polish import PolishOptions, polish_plan, require_casadi
 from .results import Plan, build_plan
 from .search import Found, SearchOptions, profile_pair, ranking_integrator, search
 from .robust import Uncertainty, robust_search
@@ -82,6 +83,7 @@ def plan(
     uncertainty: Uncertainty | None = None,
     scene: Scene | None = Scene(),
     clearance: float = CLEARANCE,
+    polish: bool | PolishOptions = False,
 ) -> Plan:
     """Plan a rest-to-rest positioning from ``start`` to ``goal`` (Sec. 3).
 
@@ -127,6 +129,12 @@ def plan(
             enabled pairs); None: no collision checking. A robot without collision geometry
             is planned without, as before.
         clearance: Smallest distance allowed along the motion, m (default 0.01).
+        polish: Polish the exact plan into a near-time-optimal motion
+            (:mod:`nonholo.polish`: a free-time optimal control solve by IPOPT, warm-started
+            from it; needs ``pip install 'nonholo[polish]'``): True, or
+            :class:`~nonholo.polish.PolishOptions`. The result is a
+            :class:`~nonholo.polish.PolishedPlan` when that motion passes the same check and
+            is shorter; otherwise the exact plan, with the reason in ``plan.polish``.
 
     Raises:
         InputError: bad angles, limits or options, or a start or goal within the clearance.
@@ -179,6 +187,10 @@ def plan(
         p.ranking = ranking_integrator(p, options)
         return p
 
+    polish_options = _polish_options(polish)
+    if polish_options is not None and (start_rate or uncertainty is not None):
+        raise InputError("polish works on plans from rest without uncertainty: drop "
+                         "start_rate or uncertainty, or polish=False")
     if uncertainty is not None and not isinstance(uncertainty, Uncertainty):
         raise InputError(f"uncertainty must be a nonholo.Uncertainty, got {uncertainty!r}")
     if uncertainty is not None and (start_rate or options.mode != "fast"):
@@ -198,7 +210,20 @@ def plan(
     result = _built(problem, found)
     if result.durations.total > SLOW:
         log.warning("the plan takes %.4g s: %s", result.durations.total, slow_reason(result))
-    return verified(result, problem, found, float(replay_rate)) if verify else result
+    result = verified(result, problem, found, float(replay_rate)) if verify else result
+    if polish_options is not None:
+        result = polish_plan(result, polish_options, float(replay_rate))
+    return result
+
+
+def _polish_options(polish: Any) -> PolishOptions | None:
+    """``plan``'s ``polish`` argument as options (None: no polish)."""
+    if polish is False or polish is None:
+        return None
+    if isinstance(polish, PolishOptions) or polish is True:
+        require_casadi()
+        return polish if isinstance(polish, PolishOptions) else PolishOptions()
+    raise InputError(f"polish must be True, False or a nonholo.PolishOptions, got {polish!r}")
 
 
 def _variants(family: type | None) -> list[tuple[Profile, Profile]] | None:

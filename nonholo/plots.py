@@ -43,6 +43,10 @@ def _pyplot() -> Any:
 
 
 def _shade(ax: Any, arr: PlanFile) -> None:
+    if arr.kind == "polished":
+        ax.axvspan(0.0, float(arr.durations[0]), color=PHASE_COLOURS[0], lw=0,
+                   label=Phase.MOTION.label)
+        return
     t0 = 0.0
     for dur, colour, name in zip(arr.durations, PHASE_COLOURS, (Phase.SWING_A.label, Phase.FREE.label, Phase.SWING_B.label)):
         if dur > 0:
@@ -51,25 +55,36 @@ def _shade(ax: Any, arr: PlanFile) -> None:
 
 
 def figure_state_space(arr: PlanFile) -> Any:
-    """Figs. 1 and 2: θ against θ̇ for the first active joint and for the passive joint."""
+    """Figs. 1 and 2: θ against θ̇ for the first active joint and for the passive joint. For
+    a polished motion: the motion itself, over the exact plan's swings it polished (thin)."""
     plt = _pyplot()
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.5))
     ka, kb = arr.kappa
     th_a = arr.active_a[0][:, 0], arr.active_b[0][:, 0]
     dth_a = arr.active_a[1][:, 0], arr.active_b[1][:, 0]
     active = [i for i in range(len(arr.joints)) if i != arr.passive][0]
+    polished = arr.kind == "polished"
+    wide = 0.8 if polished else 2.5
     for th, d, k, name in ((th_a[0], dth_a[0], ka, "A"), (th_a[1], dth_a[1], kb, "B")):
         ax1.plot(th, d, lw=0.8, color="grey", label=f"Swing {name}, κ = 1")
-        ax1.plot(th, k * d, lw=2.5, label=f"Swing {name}, κ = {k:.3f}")
+        ax1.plot(th, k * d, lw=wide, label=f"Swing {name}, κ = {k:.3f}"
+                 + (" (exact plan)" if polished else ""))
     ax1.set(xlabel=f"θ {arr.joints[active]} (rad)", ylabel="θ̇ (rad/s)",
             title="Fig. 1: active joint")
     pa, pb = arr.table_a, arr.table_b
     ax2.plot(pa[0], pa[1], lw=0.8, color="grey", label="Swing A, κ = 1 (forward)")
     ax2.plot(pb[0], pb[1], lw=0.8, color="black", ls="--", label="Swing B, κ = 1 (backward)")
-    ax2.plot(pa[0], ka * pa[1], lw=2.5, label="Swing A, scaled")
-    ax2.plot([pa[0, -1], pb[0, 0]], [ka * pa[1, -1], kb * pb[1, 0]], lw=2.5,
+    ax2.plot(pa[0], ka * pa[1], lw=wide, label="Swing A, scaled")
+    ax2.plot([pa[0, -1], pb[0, 0]], [ka * pa[1, -1], kb * pb[1, 0]], lw=wide,
              label="free rotation")
-    ax2.plot(pb[0], kb * pb[1], lw=2.5, label="Swing B, scaled")
+    ax2.plot(pb[0], kb * pb[1], lw=wide, label="Swing B, scaled")
+    if polished:
+        smp = arr.samples
+        moving = smp.t <= float(arr.durations[0])
+        ax1.plot(smp.q[moving, active], smp.dq[moving, active], lw=2.5, color="black",
+                 label=Phase.MOTION.label)
+        ax2.plot(smp.q[moving, arr.passive], smp.dq[moving, arr.passive], lw=2.5,
+                 color="black", label=Phase.MOTION.label)
     ax2.set(xlabel=f"θ {arr.joints[arr.passive]} (rad)", ylabel="θ̇ (rad/s)",
             title="Fig. 2: passive joint")
     for ax in (ax1, ax2):

@@ -37,11 +37,13 @@ class Phase(IntEnum):
     FREE = 1
     SWING_B = 2
     REST = 3
+    #: A polished motion (:mod:`nonholo.polish`): every joint at once, no swings.
+    MOTION = 4
 
     @property
     def label(self) -> str:
         """A name for plots and viewers."""
-        return ("Swing A", "free rotation", "Swing B", "at rest")[int(self)]
+        return ("Swing A", "free rotation", "Swing B", "at rest", "polished motion")[int(self)]
 
 
 @dataclass(frozen=True)
@@ -120,6 +122,37 @@ class Check:
         return {**dataclasses.asdict(self), "sensitive": self.sensitive}
 
 
+@dataclass(frozen=True)
+class PolishReport:
+    """What polishing a plan into a near-time-optimal motion did (:mod:`nonholo.polish`).
+
+    Attributes:
+        accepted: The polished motion replaced the exact plan.
+        reason: Why it did not (empty when it did).
+        exact_total: The exact plan's duration, s.
+        polished_total: The polished motion's duration, s (NaN when the solver gave none).
+        status: The optimiser's return status (IPOPT's), of the best try.
+        iterations: The optimiser's iterations, all tries.
+        wall: Time spent polishing, s (the solves, the re-integration and the check).
+        tries: (shift of the passive goal in turns, duration s or NaN, status) of each
+            warm start: the exact plan (0) and its turn-shifted variants (±1).
+        landing: max |θ(T) − goal| of the polished motion's own integration, rad.
+    """
+
+    accepted: bool
+    reason: str
+    exact_total: float
+    polished_total: float
+    status: str
+    iterations: int
+    wall: float
+    tries: tuple[tuple[int, float, str], ...] = ()
+    landing: float = float("nan")
+
+    def summary(self) -> dict[str, Any]:
+        return {**dataclasses.asdict(self), "tries": [list(t) for t in self.tries]}
+
+
 @dataclass(frozen=True, eq=False)
 class Plan:
     """A positioning plan (Sec. 3.2). Angles in rad, times in s, rates in rad/s.
@@ -155,6 +188,11 @@ class Plan:
     #: starts from the free rotation's state (active joints at rest, the passive joint
     #: turning), and Swing A's s-table holds for ``kappa_a`` alone (dθ_p/ds(0) = ω/κ_A).
     start_rate: float = 0.0
+    #: The polish's report when one was asked for (:func:`~nonholo.planner.plan`'s
+    #: ``polish``), on the exact plan it left in place or on the polished motion.
+    polish: PolishReport | None = None
+    #: "exact" (the two swings of Sec. 3) or "polished" (:class:`~nonholo.polish.PolishedPlan`).
+    kind = "exact"
 
     @functools.cached_property
     def _splines(self) -> tuple[QuinticSpline, QuinticSpline]:
@@ -293,6 +331,9 @@ class Plan:
             out["check"] = self.check.summary()
         if self.binding is not None:
             out["binding"] = dict(self.binding)
+        if self.polish is not None:
+            out["polish"] = self.polish.summary()
+        out["kind"] = self.kind
         return out
 
 

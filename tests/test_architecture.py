@@ -34,7 +34,7 @@ PACKAGE_DIR = Path(nonholo.__file__).resolve().parent
 LAYERS = [
     "constants", "errors", "model", "robots", "identify", "profiles", "swing", "integrate",
     "constraints", "collision", "connection", "problem", "search", "turning", "robust", "results", "replay",
-    "check",
+    "check", "polish",
     "planner", "feedback", "simulate", "output", "planfile", "mjcf", "trajectory", "maps", "plots",
     "viewer", "cli",
 ]
@@ -382,7 +382,13 @@ def test_plan_file_round_trips(p0: nonholo.Plan, plan_file: Path) -> None:
     np.testing.assert_array_equal(back.s_b, original.s_b)
     assert back.joints == list(p0.robot.joint_names) and back.passive == p0.robot.p
     with np.load(plan_file) as z:
-        assert int(z["format"]) == FORMAT_VERSION == 2
+        assert int(z["format"]) == FORMAT_VERSION == 3
+        assert str(z["kind"]) == "exact"
+
+
+def test_plan_file_format_2_loads_as_exact(plan_file: Path, tmp_path: Path) -> None:
+    old = _rewrite(plan_file, tmp_path / "v2.npz", drop=("kind",), format=2)
+    assert PlanFile.load(old).kind == "exact"
 
 
 def _rewrite(src: Path, dst: Path, drop: tuple[str, ...] = (), **set_: object) -> Path:

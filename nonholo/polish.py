@@ -1,0 +1,751 @@
+"""Near-time-optimal motions: the exact plan polished by a free-time optimal control solve.
+
+The two swings of Sec. 3 are exact but not time-optimal; an optimal control solver is
+time-optimal but only from a good guess. :func:`polish_plan` starts the solver from the exact plan
+(and from its turn-shifted variants, the passive goal ± 2π): a minimum-time problem on the
+loaded URDF's dynamics (Pinocchio: nothing written by hand for an arm), rest to rest,
+
+    min T   s.t.   θ̈_a(t) piecewise linear between N + 1 nodes (the controls U_k, rad/s²),
+                   θ̈_p = −(m_pa θ̈_a + b_p) / m_pp (Eq. 4: the passive joint's torque zero),
+                   |U_k| ≤ the acceleration limits, |U_{k+1} − U_k| ≤ jerk · T/N,
+                   velocities, positions (the passive joint's bounds too) and the active
+                   torques (RNEA, Eq. 1) within their limits at the nodes,
+                   θ(0) = start, θ(T) = goal, θ̇(0) = θ̇(T) = 0,
+
+by direct multiple shooting (each interval RK4 with ``substeps`` steps, the states at the
+nodes free) and IPOPT through CasADi (an optional extra: ``pip install nonholo[polish]``).
+The defects' Jacobian is chained in numpy from Pinocchio's analytic RNEA derivatives
+(``computeRNEADerivatives``, the implicit function theorem on τ_p = 0) and handed to IPOPT
+through one callback; IPOPT builds a limited-memory Hessian.
+
+Accelerations continuous in time (piecewise linear, not piecewise constant) keep the torques
+continuous, so that a file of them sampled at 1 kHz replays the motion. The solution is
+re-integrated finely from the start (RK4, :data:`FINE_STEPS` per interval) into a
+:class:`PolishedPlan`, a :class:`~nonholo.results.Plan` like any other (sample, torques,
+files, viewer, closed loop) that the same independent check re-verifies. It replaces the
+exact plan only if it passes that check, holds its limits on the sampled motion, lands within
+:data:`LANDING_TOL` of the goal and is shorter; otherwise the exact plan stands, with the
+reason in its :class:`~nonholo.results.PolishReport`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .check import keeps_clearance, limit_excess, passes, verify
+from .constants import TWO_PI
+from .errors import InputError
+from .model import UnderactuatedRobot
+from .results import Durations, Phase, Plan, PolishReport, Samples
+
+log = logging.getLogger(__name__)
+
+#: A polished motion must land this close to the goal (rad), by its own integration.
+LANDING_TOL = 1e-4
+#: RK4 steps per node interval of the re-integration that becomes the plan.
+FINE_STEPS = 8
+#: Velocity and torque limits are imposed at the nodes; between them the motion may pass a
+#: bound it touches by a little, so the solve keeps this fraction of them.
+NODE_MARGIN = 0.995
+#: Weight of the controls' smoothing term, relative to the time (it makes the singular arcs
+#: unique and does not move the optimum measurably).
+SMOOTHING = 1e-4
+#: Scales of the solver's variables: rates (rad/s) and accelerations by their limits.
+RATE_SCALE = 10.0
+
+
+@dataclass(frozen=True)
+class PolishOptions:
+    """How :func:`polish_plan` solves.
+
+    Attributes:
+        nodes: Node intervals N of the multiple shooting (the controls are N + 1 nodes).
+        substeps: RK4 steps per interval in the solve.
+        max_iter: IPOPT's iteration cap (per warm start).
+        turns: Warm starts tried, as shifts of the passive goal in turns: 0 is the exact
+            plan itself; ±1 its turn-shifted variants (a passive joint without position
+            limits only). The shortest motion that passes wins.
+        tol: IPOPT's tolerance.
+        max_wall: IPOPT's wall-time cap per warm start, s.
+    """
+
+    nodes: int = 50
+    substeps: int = 1
+    max_iter: int = 200
+    turns: tuple[int, ...] = (0,)
+    tol: float = 1e-8
+    max_wall: float = 20.0
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.nodes, int) and self.nodes >= 4):
+            raise InputError(f"polish nodes must be an integer >= 4, got {self.nodes!r}")
+        if not (isinstance(self.substeps, int) and self.substeps >= 1):
+            raise InputError(f"polish substeps must be an integer >= 1, got {self.substeps!r}")
+        if not (isinstance(self.max_iter, int) and self.max_iter >= 1):
+            raise InputError(f"polish max_iter must be an integer >= 1, got {self.max_iter!r}")
+        if not self.turns or any(not isinstance(d, int) for d in self.turns):
+            raise InputError(f"polish turns must be integers (0 for the plan itself), got "
+                             f"{self.turns!r}")
+        if not (self.tol > 0 and self.max_wall > 0):
+            raise InputError("polish tol and max_wall must be positive")
+
+
+# ------------------------------------------------------------------------ the dynamics
+
+class _Dynamics:
+    """θ̈_p (Eq. 4 with τ_p = 0) and the active torques (Eq. 1) with their Jacobians, from
+    Pinocchio's ``computeRNEADerivatives`` on the loaded model. Derivatives are in the
+    tangent space: for a continuous joint (q = cos, sin) that is the angle."""
+
+    def __init__(self, robot: UnderactuatedRobot) -> None:
+        import pinocchio as pin
+
+        self.robot = robot
+        self.n, self.p, self.a = robot.n, robot.p, np.asarray(robot.a)
+        self.model0 = robot.model0  # no gravity: τ_p has none (Sec. 2)
+        self.data0 = self.model0.createData()
+        self.model = robot.model
+        self.data = self.model.createData()
+        self._derivatives = pin.computeRNEADerivatives
+
+    def passive(self, q: np.ndarray, v: np.ndarray, u: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """(B,) θ̈_p and (B, 2n + na) its derivative by [θ, θ̇, θ̈_a], for (B, n), (B, n),
+        (B, na) states and active accelerations."""
+        r, n, p, a = self.robot, self.n, self.p, self.a
+        app = r.passive_acceleration(q, v, u)
+        Q = r.configuration(q)
+        acc = np.zeros((q.shape[0], n))
+        acc[:, a] = u
+        acc[:, p] = app
+        J = np.empty((q.shape[0], 2 * n + a.size))
+        for b in range(q.shape[0]):
+            dq, dv, M = self._derivatives(self.model0, self.data0, Q[:, b], v[b], acc[b])
+            s = -1.0 / M[p, p]
+            J[b, :n] = dq[p] * s
+            J[b, n:2 * n] = dv[p] * s
+            # data.M holds the upper triangle: the row of p read on the right side.
+            J[b, 2 * n:] = np.where(a > p, M[p, a], M[a, p]) * s
+        return app, J
+
+    def torques(self, q: np.ndarray, v: np.ndarray, u: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """(B, na) active torques (with the model's gravity) of the motion whose passive
+        acceleration follows Eq. 4, and (B, na, 2n + na) their derivative by [θ, θ̇, θ̈_a]."""
+        n, p, a = self.n, self.p, self.a
+        app, Jp = self.passive(q, v, u)
+        Q = self.robot.configuration(q)
+        acc = np.zeros((q.shape[0], n))
+        acc[:, a] = u
+        acc[:, p] = app
+        tau = np.empty((q.shape[0], a.size))
+        J = np.empty((q.shape[0], a.size, 2 * n + a.size))
+        for b in range(q.shape[0]):
+            dq, dv, M = self._derivatives(self.model, self.data, Q[:, b], v[b], acc[b])
+            M = np.triu(M) + np.triu(M, 1).T
+            tau[b] = self.data.tau[a]
+            col = M[a, p][:, None]  # through θ̈_p
+            J[b, :, :n] = dq[a] + col * Jp[b, :n]
+            J[b, :, n:2 * n] = dv[a] + col * Jp[b, n:2 * n]
+            J[b, :, 2 * n:] = M[np.ix_(a, a)] + col * Jp[b, 2 * n:]
+        return tau, J
+
+
+# ------------------------------------------------------------------ multiple shooting
+
+class _Shooting:
+    """The defects g(w) of the multiple shooting and their sparse Jacobian, in numpy.
+
+    w = [vec X (N+1, 2n) / xs, vec U (N+1, na) / us, T]; interval k runs RK4 (M steps of
+    T/(N M)) from X_k under θ̈_a linear from U_k to U_{k+1}; g_k = (X_{k+1} − RK4) / xs.
+    The sensitivities are propagated stage by stage, batched over the intervals."""
+
+    def __init__(self, dyn: _Dynamics, N: int, M: int, xs: np.ndarray, us: np.ndarray) -> None:
+        self.dyn, self.N, self.M = dyn, N, M
+        self.n, self.nx, self.na = dyn.n, 2 * dyn.n, dyn.a.size
+        self.xs, self.us = xs, us
+        nx, na = self.nx, self.na
+        self.iu = nx * (N + 1)
+        self.nw = self.iu + na * (N + 1) + 1
+        self.ng = nx * N
+        rows, cols = [], []
+        for k in range(N):
+            r = k * nx + np.arange(nx)
+            rows += [np.repeat(r, nx), r, np.repeat(r, 2 * na), r]
+            cols += [np.tile(k * nx + np.arange(nx), nx), (k + 1) * nx + np.arange(nx),
+                     np.tile(self.iu + k * na + np.arange(2 * na), nx),
+                     np.full(nx, self.nw - 1)]
+        self.rows, self.cols = np.concatenate(rows), np.concatenate(cols)
+        self.perm = np.lexsort((self.rows, self.cols))  # triplet order -> CCS order
+        self._key: bytes | None = None
+        self._g = self._J = np.empty(0)
+
+    def unpack(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        N, nx, na = self.N, self.nx, self.na
+        X = w[:self.iu].reshape(N + 1, nx) * self.xs
+        U = w[self.iu:self.nw - 1].reshape(N + 1, na) * self.us
+        return X, U, float(w[-1])
+
+    def _f(self, y: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        n, a, p = self.n, self.dyn.a, self.dyn.p
+        app, J = self.dyn.passive(y[:, :n], y[:, n:], u)
+        dy = np.empty_like(y)
+        dy[:, :n] = y[:, n:]
+        dy[:, n + a] = u
+        dy[:, n + p] = app
+        F = np.zeros((y.shape[0], self.nx, self.nx + self.na))
+        F[:, np.arange(n), n + np.arange(n)] = 1.0
+        F[:, n + a, self.nx + np.arange(self.na)] = 1.0
+        F[:, n + p, :] = J
+        return dy, F
+
+    def evaluate(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        key = w.tobytes()
+        if key == self._key:
+            return self._g, self._J
+        N, M, nx, na = self.N, self.M, self.nx, self.na
+        X, U, T = self.unpack(w)
+        u0, u1 = U[:-1], U[1:]
+        h = T / (N * M)
+        c = 1.0 / (N * M)  # dh/dT
+        nd = nx + 2 * na + 1  # sensitivity columns [x_k | U_k | U_k+1 | T]
+        x = X[:-1].copy()
+        D = np.zeros((N, nx, nd))
+        D[:, :, :nx] = np.eye(nx)
+
+        def stage(y: np.ndarray, Dy: np.ndarray, frac: float) -> tuple[np.ndarray, np.ndarray]:
+            dy, F = self._f(y, (1.0 - frac) * u0 + frac * u1)
+            Dk = np.einsum("bij,bjk->bik", F[:, :, :nx], Dy)
+            Fu = F[:, :, nx:]
+            Dk[:, :, nx:nx + na] += (1.0 - frac) * Fu
+            Dk[:, :, nx + na:nx + 2 * na] += frac * Fu
+            return dy, Dk
+
+        for m in range(M):
+            f0, fh, f1 = m / M, (m + 0.5) / M, (m + 1.0) / M
+            k1, D1 = stage(x, D, f0)
+            y, Dy = x + h / 2 * k1, D + h / 2 * D1
+            Dy[:, :, -1] += c / 2 * k1
+            k2, D2 = stage(y, Dy, fh)
+            y, Dy = x + h / 2 * k2, D + h / 2 * D2
+            Dy[:, :, -1] += c / 2 * k2
+            k3, D3 = stage(y, Dy, fh)
+            y, Dy = x + h * k3, D + h * D3
+            Dy[:, :, -1] += c * k3
+            k4, D4 = stage(y, Dy, f1)
+            ks = k1 + 2 * k2 + 2 * k3 + k4
+            D = D + h / 6 * (D1 + 2 * D2 + 2 * D3 + D4)
+            D[:, :, -1] += c / 6 * ks
+            x = x + h / 6 * ks
+        g = ((X[1:] - x) / self.xs).ravel()
+        inv = (1.0 / self.xs)[None, :, None]
+        bx = -(D[:, :, :nx] * inv) * self.xs[None, None, :]
+        bu = -(D[:, :, nx:nx + 2 * na] * inv) * np.tile(self.us, 2)[None, None, :]
+        bt = -(D[:, :, -1] / self.xs)
+        vals = np.concatenate([bx.reshape(N, -1), np.ones((N, nx)), bu.reshape(N, -1), bt],
+                              axis=1).ravel()
+        self._key, self._g, self._J = key, g, vals[self.perm]
+        return g, self._J
+
+
+    def states(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each interval integrated from its node (no sensitivities): the states (N, M + 1,
+        2n) at its RK4 steps and the accelerations there (N, M + 1, n)."""
+        N, M, n = self.N, self.M, self.n
+        a, p = self.dyn.a, self.dyn.p
+        X, U, T = self.unpack(w)
+        u0, u1 = U[:-1], U[1:]
+        h = T / (N * M)
+
+        def f(y: np.ndarray, frac: float) -> np.ndarray:
+            u = (1.0 - frac) * u0 + frac * u1
+            app = self.dyn.robot.passive_acceleration(y[:, :n], y[:, n:], u)
+            dy = np.empty_like(y)
+            dy[:, :n] = y[:, n:]
+            dy[:, n + a] = u
+            dy[:, n + p] = app
+            return dy
+
+        xs = np.empty((N, M + 1, self.nx))
+        acc = np.empty((N, M + 1, n))
+        x = X[:-1].copy()
+        for m in range(M):
+            xs[:, m] = x
+            k1 = f(x, m / M)
+            acc[:, m] = k1[:, n:]
+            k2 = f(x + h / 2 * k1, (m + 0.5) / M)
+            k3 = f(x + h / 2 * k2, (m + 0.5) / M)
+            k4 = f(x + h * k3, (m + 1.0) / M)
+            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        xs[:, M] = x
+        acc[:, M] = f(x, 1.0)[:, n:]
+        return xs, acc
+
+
+def _callbacks(sh: _Shooting, dyn: _Dynamics, torque_rows: bool) -> tuple[Any, Any]:
+    """CasADi callbacks: the defects (with their Jacobian) and, if asked, the active
+    torques at the nodes (with theirs)."""
+    import casadi as ca
+
+    class Jac(ca.Callback):  # type: ignore[misc]
+        def __init__(self, name: str, nout: int, sp: Any, fun: Any, opts: dict) -> None:
+            ca.Callback.__init__(self)
+            self.nout, self.sp, self.fun = nout, sp, fun
+            self.construct(name, opts)
+
+        def get_n_in(self) -> int:
+            return 2
+
+        def get_n_out(self) -> int:
+            return 1
+
+        def get_sparsity_in(self, i: int) -> Any:
+            return ca.Sparsity.dense(sh.nw, 1) if i == 0 else ca.Sparsity.dense(self.nout, 1)
+
+        def get_sparsity_out(self, i: int) -> Any:
+            return self.sp
+
+        def eval(self, arg: list) -> list:
+            return [ca.DM(self.sp, self.fun(np.array(arg[0]).ravel()))]
+
+    class Fun(ca.Callback):  # type: ignore[misc]
+        def __init__(self, name: str, nout: int, sp: Any, value: Any, jac: Any) -> None:
+            ca.Callback.__init__(self)
+            self.nout, self.sp, self.value, self.jac = nout, sp, value, jac
+            self.construct(name, {})
+
+        def get_n_in(self) -> int:
+            return 1
+
+        def get_n_out(self) -> int:
+            return 1
+
+        def get_sparsity_in(self, i: int) -> Any:
+            return ca.Sparsity.dense(sh.nw, 1)
+
+        def get_sparsity_out(self, i: int) -> Any:
+            return ca.Sparsity.dense(self.nout, 1)
+
+        def eval(self, arg: list) -> list:
+            return [ca.DM(self.value(np.array(arg[0]).ravel()))]
+
+        def has_jac_sparsity(self, oind: int, iind: int) -> bool:
+            return True  # without it CasADi takes a callback's Jacobian as dense
+
+        def get_jac_sparsity(self, oind: int, iind: int, symmetric: bool) -> Any:
+            return self.sp
+
+        def has_jacobian(self) -> bool:
+            return True
+
+        def get_jacobian(self, name: str, inames: Any, onames: Any, opts: dict) -> Any:
+            self._jac = Jac(name, self.nout, self.sp, self.jac, opts)  # keep a reference
+            return self._jac
+
+    sp = ca.Sparsity.triplet(sh.ng, sh.nw, sh.rows.tolist(), sh.cols.tolist())
+    shoot = Fun("defects", sh.ng, sp, lambda w: sh.evaluate(w)[0], lambda w: sh.evaluate(w)[1])
+    if not torque_rows:
+        return shoot, None
+    N, n, nx, na = sh.N, sh.n, sh.nx, sh.na
+    # Torque j at node k reads X_k and U_k.
+    rows = np.repeat(np.arange((N + 1) * na), nx + na)
+    k = rows // na
+    cols = np.concatenate([np.concatenate([kk * nx + np.arange(nx), sh.iu + kk * na
+                                           + np.arange(na)]) for kk in range(N + 1)
+                           for _ in range(na)])
+    perm = np.lexsort((rows, cols))
+    tsp = ca.Sparsity.triplet((N + 1) * na, sh.nw, rows.tolist(), cols.tolist())
+    del k
+    cache: dict[str, Any] = {}
+
+    def both(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        key = w.tobytes()
+        if cache.get("key") != key:
+            X, U, _ = sh.unpack(w)
+            tau, J = dyn.torques(X[:, :n], X[:, n:], U)
+            J = J * np.concatenate([sh.xs, sh.us])[None, None, :]  # by the scaled variables
+            cache.update(key=key, tau=tau.ravel(), J=J.reshape(-1)[perm])
+        return cache["tau"], cache["J"]
+
+    torque = Fun("torques", (N + 1) * na, tsp, lambda w: both(w)[0], lambda w: both(w)[1])
+    return shoot, torque
+
+
+# ----------------------------------------------------------------------- the plan
+
+@dataclass(frozen=True, eq=False)
+class PolishedPlan(Plan):
+    """A polished motion (:mod:`nonholo.polish`): all joints at once, no swings.
+
+    It keeps the exact plan's fields (its swings, tables and search, which a re-plan from it
+    reuses) and overrides its timing: ``durations.swing_a`` is the whole motion (free
+    rotation and Swing B zero), :meth:`sample` reads the re-integrated motion, and
+    :meth:`breaks` are the nodes, where the jerk may jump. ``exact`` is the plan it
+    polished."""
+
+    exact: Plan | None = None
+    #: Knots (m,) of the re-integrated motion (s) and its θ, θ̇, θ̈ there ((m, n) each).
+    knots: np.ndarray | None = None
+    q_knots: np.ndarray | None = None
+    dq_knots: np.ndarray | None = None
+    ddq_knots: np.ndarray | None = None
+    #: Times of the N + 1 nodes (s) and the active accelerations there (N + 1, na), rad/s².
+    nodes: np.ndarray | None = None
+    controls: np.ndarray | None = None
+    kind = "polished"
+
+    def breaks(self) -> list[float]:
+        assert self.nodes is not None
+        return [float(t) for t in self.nodes]
+
+    def sample_with_residual(self, t: np.ndarray | float) -> tuple[Samples, np.ndarray]:
+        assert self.knots is not None and self.q_knots is not None
+        assert self.dq_knots is not None and self.ddq_knots is not None
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        r, x = self.robot, self.knots
+        T = float(x[-1])
+        tt = np.clip(t, 0.0, T)
+        i = np.clip(np.searchsorted(x, tt, side="right") - 1, 0, x.size - 2)
+        h = (x[i + 1] - x[i])[:, None]
+        s = ((tt - x[i]) / h[:, 0])[:, None]
+        q0, q1 = self.q_knots[i], self.q_knots[i + 1]
+        v0, v1 = self.dq_knots[i] * h, self.dq_knots[i + 1] * h
+        a0, a1 = self.ddq_knots[i] * h * h, self.ddq_knots[i + 1] * h * h
+        # The quintic Hermite of (θ, θ̇, θ̈) at both knots, in s ∈ [0, 1], and its derivatives.
+        c3 = 10 * (q1 - q0) - 6 * v0 - 4 * v1 - 1.5 * a0 + 0.5 * a1
+        c4 = -15 * (q1 - q0) + 8 * v0 + 7 * v1 + 1.5 * a0 - a1
+        c5 = 6 * (q1 - q0) - 3 * v0 - 3 * v1 - 0.5 * a0 + 0.5 * a1
+        q = q0 + s * (v0 + s * (0.5 * a0 + s * (c3 + s * (c4 + s * c5))))
+        dq = (v0 + s * (a0 + s * (3 * c3 + s * (4 * c4 + s * 5 * c5)))) / h
+        ddq = (a0 + s * (6 * c3 + s * (12 * c4 + s * 20 * c5))) / (h * h)
+        moving = (t >= 0.0) & (t < T)
+        dq[~moving] = 0.0
+        ddq[~moving] = 0.0
+        phase = np.where(moving, Phase.MOTION, Phase.REST)
+        phase[t < 0.0] = Phase.MOTION
+        tau = r.rnea(q, dq, ddq)
+        residual = tau[:, r.p].copy()
+        tau[:, r.p] = 0.0
+        return Samples(t=t, q=q, dq=dq, ddq=ddq, tau=tau, phase=phase.astype(int)), residual
+
+    def summary(self) -> dict[str, Any]:
+        out = super().summary()
+        out["durations"] = {"motion": self.durations.total, "total": self.durations.total}
+        assert self.exact is not None
+        out["exact_total"] = self.exact.durations.total
+        for key in ("intermediate", "kappa", "passive_rate", "profiles"):
+            out.pop(key, None)
+        out["nodes"] = int(len(self.breaks()) - 1)
+        return out
+
+
+# ----------------------------------------------------------------------- the solve
+
+def _warm_start(plan: Plan, N: int, shift: int, xs: np.ndarray, us: np.ndarray
+                ) -> tuple[np.ndarray, float]:
+    """The exact plan at the nodes (scaled), its passive angle shifted by ``shift`` turns
+    along a smooth ramp (a turn-shifted variant is not dynamically consistent: IPOPT
+    repairs it), and its duration."""
+    r = plan.robot
+    T0 = plan.durations.total
+    tk = np.linspace(0.0, T0, N + 1)
+    smp = plan.sample(tk)
+    q, dq = smp.q.copy(), smp.dq.copy()
+    if shift:
+        u = tk / T0
+        q[:, r.p] += shift * TWO_PI * (u - np.sin(TWO_PI * u) / TWO_PI)
+        dq[:, r.p] += shift * TWO_PI * (1.0 - np.cos(TWO_PI * u)) / T0
+    U = np.clip(smp.ddq[:, r.a] / us, -1.0, 1.0)
+    X = np.concatenate([q, dq], axis=1) / xs
+    return np.concatenate([X.ravel(), U.ravel(), [T0]]), T0
+
+
+@dataclass
+class _Bounds:
+    """The solve's scaling and the limits it held (for the refinement after it)."""
+
+    xs: np.ndarray
+    us: np.ndarray
+    jerk_step: np.ndarray  # (na,) |ΔU| / T allowed per interval, scaled; inf for none
+
+
+def _solve(plan: Plan, shift: int, options: PolishOptions, dyn: _Dynamics,
+           margin: float = NODE_MARGIN, w_start: np.ndarray | None = None
+           ) -> tuple[np.ndarray | None, _Bounds, str, int]:
+    """One IPOPT solve from the exact plan shifted by ``shift`` turns (or from ``w_start``),
+    the velocity and torque limits kept to ``margin`` of theirs at the nodes: (its solution
+    w, scaled, or None when it failed; the scaling and limits; status; iterations)."""
+    import casadi as ca
+
+    r, cons = plan.robot, plan.constraints
+    n, na, N = r.n, r.a.size, options.nodes
+    acc = np.broadcast_to(cons.acceleration, (na,)).astype(float)
+    vel = np.broadcast_to(cons.velocity, (n,)).astype(float)
+    tq = np.broadcast_to(cons.torque, (na,)).astype(float)
+    jerk = np.broadcast_to(cons.jerk, (na,)).astype(float)
+    lower = np.broadcast_to(cons.lower, (n,)).astype(float).copy()
+    upper = np.broadcast_to(cons.upper, (n,)).astype(float).copy()
+    xs = np.concatenate([np.ones(n), np.full(n, RATE_SCALE)])
+    us = acc.copy()
+    sh = _Shooting(dyn, N, options.substeps, xs, us)
+    shoot, torque = _callbacks(sh, dyn, bool(np.isfinite(tq).any()))
+    w = ca.MX.sym("w", sh.nw)
+    w0, T0 = _warm_start(plan, N, shift, xs, us)
+    if w_start is not None:
+        w0 = w_start.copy()
+    Us = ca.reshape(w[sh.iu:sh.nw - 1], na, N + 1)  # column k: node k (row-major U)
+    T = w[-1]
+    dU = Us[:, 1:] - Us[:, :-1]
+    J = T + SMOOTHING * T0 * ca.sumsqr(dU)
+    g, lbg, ubg = [shoot(w)], [np.zeros(sh.ng)], [np.zeros(sh.ng)]
+    for j in np.flatnonzero(np.isfinite(jerk)):
+        # |U_k+1 − U_k| ≤ jerk · T / N (the jerk of a linear piece, rad/s³).
+        step = jerk[j] / us[j] / N
+        g += [dU[j, :].T - step * T, dU[j, :].T + step * T]
+        lbg += [np.full(N, -np.inf), np.zeros(N)]
+        ubg += [np.zeros(N), np.full(N, np.inf)]
+    if torque is not None:
+        lim = np.where(np.isfinite(tq), margin * tq, np.inf)
+        g.append(torque(w))
+        lbg.append(np.tile(-lim, N + 1))
+        ubg.append(np.tile(lim, N + 1))
+    goal = plan.goal_unwrapped.copy()
+    goal[r.p] += TWO_PI * shift
+    lbx = np.tile(np.concatenate([lower, -margin * vel]) / xs, (N + 1, 1))
+    ubx = np.tile(np.concatenate([upper, margin * vel]) / xs, (N + 1, 1))
+    lbx[0] = ubx[0] = np.concatenate([plan.start, plan.start_velocity]) / xs
+    lbx[-1] = ubx[-1] = np.concatenate([goal, np.zeros(n)]) / xs
+    w0[:sh.iu] = np.clip(w0[:sh.iu], lbx.ravel(), ubx.ravel())
+    lbw = np.concatenate([lbx.ravel(), -np.ones(na * (N + 1)), [0.2 * T0]])
+    ubw = np.concatenate([ubx.ravel(), np.ones(na * (N + 1)), [T0]])
+    ipopt = {
+        "hessian_approximation": "limited-memory", "limited_memory_max_history": 6,
+        "tol": options.tol, "constr_viol_tol": 1e-10, "acceptable_tol": 1e-6,
+        "acceptable_constr_viol_tol": 1e-9, "acceptable_iter": 5,
+        "max_iter": options.max_iter, "max_wall_time": options.max_wall, "print_level": 0,
+        "mu_strategy": "adaptive", "nlp_scaling_method": "gradient-based",
+        "bound_push": 1e-6, "bound_frac": 1e-6, "mu_init": 1e-3,
+        "warm_start_init_point": "yes", "sb": "yes",
+    }
+    solver = ca.nlpsol("polish", "ipopt", {"x": w, "f": J, "g": ca.vertcat(*g)},
+                       {"ipopt": ipopt, "print_time": False})
+    sol = solver(x0=w0, lbx=lbw, ubx=ubw, lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
+    stats = solver.stats()
+    status = str(stats.get("return_status", "unknown"))
+    iters = int(stats.get("iter_count", 0))
+    bounds = _Bounds(xs, us, np.where(np.isfinite(jerk), jerk / us / N, np.inf))
+    if not stats.get("success", False):
+        return None, bounds, status, iters
+    return np.array(sol["x"]).ravel(), bounds, status, iters
+
+
+#: The refinement's Newton steps, and the defect (scaled) it must reach.
+REFINE_STEPS = 6
+REFINE_TOL = 1e-11
+
+
+def _refine(sh: _Shooting, w: np.ndarray, bounds: _Bounds) -> tuple[np.ndarray, float]:
+    """The solve's solution made exact on the fine shooting ``sh`` (RK4 with
+    :data:`FINE_STEPS` per interval): minimum-norm Newton steps on its defects in the
+    interior nodes' states, the duration and the controls off their bounds (those on an
+    acceleration or jerk bound stay there; a control that reaches one joins them). The
+    ends stay at the start and the goal. Returns w and the largest defect left (scaled)."""
+    from scipy.sparse import csc_matrix
+    from scipy.sparse.linalg import spsolve
+
+    N, nx, na = sh.N, sh.nx, sh.na
+    w = w.copy()
+    fixed = np.zeros(sh.nw, dtype=bool)
+    fixed[:nx] = fixed[N * nx:sh.iu] = True  # the start and the goal
+
+    def pin_controls() -> None:
+        U = w[sh.iu:sh.nw - 1].reshape(N + 1, na)
+        on = np.abs(U) >= 1.0 - 1e-7
+        step = bounds.jerk_step * w[-1]
+        dU = np.abs(np.diff(U, axis=0)) >= (1.0 - 1e-7) * step
+        on[:-1] |= dU
+        on[1:] |= dU
+        fixed[sh.iu:sh.nw - 1] |= on.ravel()
+
+    pin_controls()
+    rows, cols = sh.rows[sh.perm], sh.cols[sh.perm]
+    worst = np.inf
+    for _ in range(REFINE_STEPS):
+        g, vals = sh.evaluate(w)
+        worst = float(np.abs(g).max())
+        if worst <= REFINE_TOL:
+            break
+        free = np.flatnonzero(~fixed)
+        J = csc_matrix((vals, (rows, cols)), shape=(sh.ng, sh.nw))[:, free]
+        y = spsolve((J @ J.T).tocsc(), g)
+        w[free] -= J.T @ y
+        U = w[sh.iu:sh.nw - 1]
+        np.clip(U, -1.0, 1.0, out=U)
+        pin_controls()
+    else:
+        worst = float(np.abs(sh.evaluate(w)[0]).max())
+    return w, worst
+
+
+def _positions_held(plan: Plan) -> str:
+    """The joint whose position limit the sampled motion passes, or ''."""
+    r, cons = plan.robot, plan.constraints
+    T = plan.durations.total
+    q = plan.sample(np.linspace(0.0, T, max(2, int(np.ceil(T * 2000.0)) + 1))).q
+    lo, hi = np.broadcast_to(cons.lower, (r.n,)), np.broadcast_to(cons.upper, (r.n,))
+    bad = np.flatnonzero((q < lo - 1e-9).any(axis=0) | (q > hi + 1e-9).any(axis=0))
+    return r.joint_names[int(bad[0])] if bad.size else ""
+
+
+def require_casadi() -> None:
+    """Raise :class:`~nonholo.errors.InputError` when CasADi (with IPOPT) is not installed."""
+    try:
+        import casadi  # noqa: F401
+    except ImportError:
+        raise InputError("polishing needs CasADi (IPOPT): pip install 'nonholo[polish]'"
+                         ) from None
+
+
+def polish_plan(plan: Plan, options: PolishOptions | None = None, replay_rate: float = 1000.0
+           ) -> Plan:
+    """The exact ``plan`` polished into a near-time-optimal motion (see the module): a
+    :class:`PolishedPlan` when the solve succeeds and its motion passes the independent
+    check, holds its limits, lands within :data:`LANDING_TOL` and is shorter; otherwise
+    ``plan`` itself. Either way with its :class:`~nonholo.results.PolishReport` in
+    ``.polish`` (the reason when the exact plan stands).
+
+    Raises:
+        InputError: CasADi is not installed (``pip install nonholo[polish]``), the plan
+            starts from a turning passive joint, or it has no finite acceleration limit.
+    """
+    require_casadi()
+    options = options if options is not None else PolishOptions()
+    if not isinstance(options, PolishOptions):
+        raise InputError(f"polish options must be a nonholo.PolishOptions, got {options!r}")
+    if plan.kind != "exact":
+        raise InputError("this plan is polished already")
+    if plan.start_rate:
+        raise InputError("a plan from a turning passive joint (start_rate) is not polished: "
+                         "polish plans that start at rest")
+    r = plan.robot
+    if not np.all(np.isfinite(plan.constraints.acceleration)):
+        raise InputError("polishing needs a finite acceleration limit on every active joint "
+                         "(max_acc)")
+    began = time.perf_counter()
+    dyn = _Dynamics(r)
+    T0 = plan.durations.total
+    shifts = [d for d in dict.fromkeys(options.turns) if d == 0 or plan.wraps]
+    tries: list[tuple[int, float, str]] = []
+    best: tuple[PolishedPlan, float] | None = None
+    reasons: list[str] = []
+    iterations = status = None
+    its = 0
+    for shift in shifts:
+        margin, w_start = NODE_MARGIN, None
+        for _ in range(MARGIN_RETRIES + 1):
+            w, bounds, st, it = _solve(plan, shift, options, dyn, margin, w_start)
+            its += it
+            status = status or st
+            got = _candidate(plan, shift, options, dyn, w, bounds, st, it, replay_rate)
+            tries.append((int(shift), got.total, st))
+            if got.plan is not None:
+                if best is None or got.plan.durations.total < best[0].durations.total:
+                    best, status = (got.plan, got.landing), st
+                break
+            reasons.append(got.reason)
+            if got.excess <= 1.0 or w is None:
+                break
+            # A limit passed between the nodes: solve again, from this solution, with the
+            # limits at the nodes tightened by the excess.
+            margin, w_start = margin / got.excess**2 / (1.0 + 1e-3), w
+    iterations = its
+    if best is None:
+        reason = "; ".join(dict.fromkeys(reasons)) or "no warm start was tried"
+        log.warning("the polish left the exact plan in place: %s", reason)
+        done = [t for _, t, _ in tries if np.isfinite(t)]
+        report = PolishReport(False, reason, T0, min(done) if done else float("nan"),
+                              status or "", iterations, time.perf_counter() - began,
+                              tuple(tries))
+        return dataclasses.replace(plan, polish=report)
+    found, landing = best
+    report = PolishReport(True, "", T0, found.durations.total, status or "", iterations,
+                          time.perf_counter() - began, tuple(tries), landing)
+    return dataclasses.replace(found, polish=report)
+
+
+#: Solves again with tightened node limits when the sampled motion passes one between nodes.
+MARGIN_RETRIES = 1
+
+
+@dataclass
+class _Outcome:
+    """One warm start's result: the plan (None when refused), why not, its duration (NaN
+    without a solution), the limit excess that refused it (1 for none) and its landing."""
+
+    plan: PolishedPlan | None
+    reason: str
+    total: float
+    excess: float = 1.0
+    landing: float = float("nan")
+
+
+def _candidate(plan: Plan, shift: int, options: PolishOptions, dyn: _Dynamics,
+               w: np.ndarray | None, bounds: _Bounds, status: str, iters: int,
+               replay_rate: float) -> _Outcome:
+    """The solve's solution refined, re-integrated into a :class:`PolishedPlan` and checked
+    (see :func:`polish_plan`)."""
+    r, T0 = plan.robot, plan.durations.total
+    if w is None:
+        return _Outcome(None, f"IPOPT stopped with '{status}' after {iters} iterations"
+                        + (f" (from the plan shifted {shift:+d} turn)" if shift else ""),
+                        float("nan"))
+    fine = _Shooting(dyn, options.nodes, FINE_STEPS, bounds.xs, bounds.us)
+    w, left = _refine(fine, w, bounds)
+    X, U, T = fine.unpack(w)
+    if not left <= REFINE_TOL * 1e3:
+        return _Outcome(None, f"the solve's motion does not close on the fine integration (a "
+                        f"defect of {left:.2g} is left)", T)
+    if not T < T0 * (1.0 - 1e-9):
+        return _Outcome(None, f"the solve is no shorter than the exact plan ({T:.4g} s)", T)
+    xs, acc = fine.states(w)
+    m = FINE_STEPS
+    states = np.concatenate([xs[:, :m].reshape(-1, 2 * r.n), X[-1:]])
+    ddq = np.concatenate([acc[:, :m].reshape(-1, r.n), acc[-1:, m]])
+    # Where the last interval's integration ends against the goal (rad).
+    landing = float(np.abs(xs[-1, m, :r.n] - X[-1, :r.n]).max())
+    cand = PolishedPlan(
+        **{f.name: getattr(plan, f.name) for f in dataclasses.fields(Plan)
+           if f.name not in ("check", "polish", "durations", "turns", "binding")},
+        durations=Durations(T, 0.0, 0.0), turns=plan.turns + int(shift),
+        binding={"motion": "the optimiser (minimum time)"},
+        exact=plan, knots=np.linspace(0.0, T, options.nodes * m + 1),
+        q_knots=states[:, :r.n], dq_knots=states[:, r.n:], ddq_knots=ddq,
+        nodes=np.linspace(0.0, T, options.nodes + 1), controls=U,
+    )
+    if not landing <= LANDING_TOL:
+        return _Outcome(None, f"its integration lands {landing:.2g} rad from the goal (allowed "
+                        f"{LANDING_TOL:g}): try more nodes", T)
+    factor, name = limit_excess(cand)
+    if factor > 1.0 + 1e-6:
+        return _Outcome(None, f"its sampled motion passes the {name} limit by "
+                        f"{100 * (factor - 1):.3g} %", T, factor)
+    joint = _positions_held(cand)
+    if joint:
+        return _Outcome(None, f"its sampled motion leaves the position limits of {joint}", T)
+    chk = verify(cand, replay_rate)
+    if not passes(chk):
+        return _Outcome(None, f"its check lands a segment {chk.defect:.2g} rad and "
+                        f"{chk.defect_rate:.2g} rad/s off (re-simulated by forward dynamics)", T)
+    if not keeps_clearance(cand, chk):
+        return _Outcome(None, f"it comes {100 * chk.clearance:.3g} cm close "
+                        f"({chk.clearance_pair}), within the clearance", T)
+    if chk.final_error > LANDING_TOL:
+        return _Outcome(None, f"a replay of its torques ends {chk.final_error:.2g} rad from the "
+                        "goal", T)
+    return _Outcome(cand.with_check(chk), "", T, 1.0, landing)  # type: ignore[arg-type]

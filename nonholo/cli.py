@@ -150,9 +150,9 @@ def _plan_args(p: argparse.ArgumentParser) -> None:
                         "'nonholo[polish]'); kept only if it passes the check and is shorter")
     p.add_argument("--polish-nodes", type=int, default=None, metavar="N",
                    help="node intervals of the polish (default 50)")
-    p.add_argument("--polish-turns", action="store_true",
-                   help="also polish from the plan's turn-shifted variants (the passive goal "
-                        "+-2 pi): three solves instead of one")
+    p.add_argument("--polish-variants", action="store_true",
+                   help="also polish from straight lines to the goal and to its turn-shifted "
+                        "copies (the passive goal +-2 pi): up to four solves instead of one")
     p.add_argument("--min-free", type=float, default=0.0, metavar="S",
                    help="shortest free rotation, s (default 0); a margin such as 0.05 keeps "
                         "the feedback from missing the passage through theta_pB under errors")
@@ -565,20 +565,20 @@ def _load_and_plan(args: argparse.Namespace, *, verify: bool) -> tuple[Plan, flo
 
 
 def _polish_args(args: argparse.Namespace) -> Any:
-    """``plan``'s polish of --polish, --polish-nodes and --polish-turns."""
+    """``plan``'s polish of --polish, --polish-nodes and --polish-variants."""
     from .polish import PolishOptions
 
     if not args.polish:
         used = [f for f, v in (("--polish-nodes", args.polish_nodes is not None),
-                               ("--polish-turns", args.polish_turns)) if v]
+                               ("--polish-variants", args.polish_variants)) if v]
         if used:
             raise InputError(f"{' and '.join(used)} tune the polish: add --polish")
         return False
     kw: dict[str, Any] = {}
     if args.polish_nodes is not None:
         kw["nodes"] = args.polish_nodes
-    if args.polish_turns:
-        kw["turns"] = (0, -1, 1)
+    if args.polish_variants:
+        kw["variants"] = True
     return PolishOptions(**kw)
 
 

@@ -479,10 +479,24 @@ class ConstraintSet:
                 ok[idx] &= c.swing_clear(self.robot, sub, path.rows(idx), which, resolution)
         return ok
 
-    # Reports: the limits of the usual members as arrays (inf where a member is absent).
-    def _array(self, kind: type, attr: str, size: int) -> np.ndarray:
-        c = self.of(kind)
-        return np.full(size, np.inf) if c is None else np.asarray(getattr(c, attr))
+    # Reports: the limits of the usual members as arrays (inf where a member is absent), the
+    # least of all members of a class (a set may hold two velocity limits).
+    def _array(self, kind: type, attr: str, size: int, least: bool = True) -> np.ndarray:
+        out = np.full(size, np.inf if least else -np.inf)
+        r = self.robot
+        for c in self.items:
+            if not isinstance(c, kind):
+                continue
+            v = np.asarray(getattr(c, attr), dtype=float)
+            full = np.full(size, np.inf if least else -np.inf)
+            if v.size == size or v.size == 1:
+                full[:] = v
+            elif size == r.n and v.size == r.a.size:  # a per-active-joint limit
+                full[r.a] = v
+            else:  # pragma: no cover - the constraint classes check their sizes
+                raise InputError(f"{c!r} has {v.size} values for {size} joints")
+            out = np.minimum(out, full) if least else np.maximum(out, full)
+        return out
 
     @property
     def acceleration(self) -> np.ndarray:
@@ -507,8 +521,7 @@ class ConstraintSet:
     @property
     def lower(self) -> np.ndarray:
         """(n,) lower position limits, rad (−inf where none)."""
-        c = self.of(PositionLimit)
-        return np.full(self.robot.n, -np.inf) if c is None else c.lower  # type: ignore[union-attr]
+        return self._array(PositionLimit, "lower", self.robot.n, least=False)
 
     @property
     def upper(self) -> np.ndarray:

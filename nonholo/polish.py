@@ -1,9 +1,10 @@
 """Near-time-optimal motions: the exact plan polished by a free-time optimal control solve.
 
 The two swings of Sec. 3 are exact but not time-optimal; an optimal control solver is
-time-optimal but only from a good guess. :func:`polish_plan` starts the solver from the exact plan
-(and from its turn-shifted variants, the passive goal ± 2π): a minimum-time problem on the
-loaded URDF's dynamics (Pinocchio: nothing written by hand for an arm), rest to rest,
+time-optimal but only from a good guess. :func:`polish_plan` starts the solver from the
+exact plan (and, with ``variants``, from straight lines to the goal and to its turn-shifted
+copies, the passive goal ± 2π): a minimum-time problem on the loaded URDF's dynamics
+(Pinocchio: nothing written by hand for an arm), rest to rest,
 
     min T   s.t.   θ̈_a(t) piecewise linear between N + 1 nodes (the controls U_k, rad/s²),
                    θ̈_p = −(m_pa θ̈_a + b_p) / m_pp (Eq. 4: the passive joint's torque zero),
@@ -39,7 +40,15 @@ from typing import Any
 import numpy as np
 
 from .check import keeps_clearance, limit_excess, passes, verify
+from .collision import Clearance
 from .constants import TWO_PI
+from .constraints import (
+    AccelerationLimit,
+    JerkLimit,
+    PositionLimit,
+    TorqueLimit,
+    VelocityLimit,
+)
 from .errors import InputError
 from .model import UnderactuatedRobot
 from .results import Durations, Phase, Plan, PolishReport, Samples
@@ -54,8 +63,14 @@ FINE_STEPS = 8
 #: bound it touches by a little, so the solve keeps this fraction of them.
 NODE_MARGIN = 0.995
 #: Weight of the controls' smoothing term, relative to the time (it makes the singular arcs
-#: unique and does not move the optimum measurably).
+#: unique and does not move the optimum measurably) ... and how much a retry raises it: on an
+#: arc along a velocity or torque bound the controls may chatter from node to node, and pass
+#: the bound between the nodes.
 SMOOTHING = 1e-4
+RETRY_SMOOTHING = 10.0
+#: The longest RK4 step of the solve (s) when its substeps are not given: longer steps let the
+#: solve find motions its refinement on the fine integration must then change by much.
+SOLVE_STEP = 0.04
 #: Scales of the solver's variables: rates (rad/s) and accelerations by their limits.
 RATE_SCALE = 10.0
 
@@ -66,32 +81,34 @@ class PolishOptions:
 
     Attributes:
         nodes: Node intervals N of the multiple shooting (the controls are N + 1 nodes).
-        substeps: RK4 steps per interval in the solve.
+        substeps: RK4 steps per interval in the solve; default (None) as many as keep a step
+            within :data:`SOLVE_STEP` over the exact plan's duration.
         max_iter: IPOPT's iteration cap (per warm start).
-        turns: Warm starts tried, as shifts of the passive goal in turns: 0 is the exact
-            plan itself; ±1 its turn-shifted variants (a passive joint without position
-            limits only). The shortest motion that passes wins.
+        variants: Besides the exact plan, start from straight lines (every joint, on the
+            cycloid's time law) to the goal and, for a passive joint without position limits,
+            to its turn-shifted copies (the passive goal ± 2π): up to four solves instead of
+            one, each slower from its poorer guess; the shortest motion that passes wins.
         tol: IPOPT's tolerance.
         max_wall: IPOPT's wall-time cap per warm start, s.
     """
 
     nodes: int = 50
-    substeps: int = 1
+    substeps: int | None = None
     max_iter: int = 200
-    turns: tuple[int, ...] = (0,)
+    variants: bool = False
     tol: float = 1e-8
     max_wall: float = 20.0
 
     def __post_init__(self) -> None:
         if not (isinstance(self.nodes, int) and self.nodes >= 4):
             raise InputError(f"polish nodes must be an integer >= 4, got {self.nodes!r}")
-        if not (isinstance(self.substeps, int) and self.substeps >= 1):
+        if self.substeps is not None and not (isinstance(self.substeps, int)
+                                              and self.substeps >= 1):
             raise InputError(f"polish substeps must be an integer >= 1, got {self.substeps!r}")
         if not (isinstance(self.max_iter, int) and self.max_iter >= 1):
             raise InputError(f"polish max_iter must be an integer >= 1, got {self.max_iter!r}")
-        if not self.turns or any(not isinstance(d, int) for d in self.turns):
-            raise InputError(f"polish turns must be integers (0 for the plan itself), got "
-                             f"{self.turns!r}")
+        if not isinstance(self.variants, bool):
+            raise InputError(f"polish variants must be True or False, got {self.variants!r}")
         if not (self.tol > 0 and self.max_wall > 0):
             raise InputError("polish tol and max_wall must be positive")
 
@@ -447,21 +464,28 @@ class PolishedPlan(Plan):
 
 # ----------------------------------------------------------------------- the solve
 
-def _warm_start(plan: Plan, N: int, shift: int, xs: np.ndarray, us: np.ndarray
+def _warm_start(plan: Plan, N: int, shift: int, line: bool, xs: np.ndarray, us: np.ndarray
                 ) -> tuple[np.ndarray, float]:
-    """The exact plan at the nodes (scaled), its passive angle shifted by ``shift`` turns
-    along a smooth ramp (a turn-shifted variant is not dynamically consistent: IPOPT
-    repairs it), and its duration."""
+    """A first guess at the nodes (scaled) and the exact plan's duration T0: the exact plan
+    itself, or (``line``) every joint on a straight line from the start to the goal with
+    the passive goal shifted by ``shift`` turns, on the cycloid's time law over T0 (not
+    dynamically consistent: IPOPT repairs it)."""
     r = plan.robot
     T0 = plan.durations.total
     tk = np.linspace(0.0, T0, N + 1)
-    smp = plan.sample(tk)
-    q, dq = smp.q.copy(), smp.dq.copy()
-    if shift:
+    if line:
         u = tk / T0
-        q[:, r.p] += shift * TWO_PI * (u - np.sin(TWO_PI * u) / TWO_PI)
-        dq[:, r.p] += shift * TWO_PI * (1.0 - np.cos(TWO_PI * u)) / T0
-    U = np.clip(smp.ddq[:, r.a] / us, -1.0, 1.0)
+        s = u - np.sin(TWO_PI * u) / TWO_PI
+        ds = (1.0 - np.cos(TWO_PI * u)) / T0
+        dds = TWO_PI * np.sin(TWO_PI * u) / T0**2
+        goal = plan.goal_unwrapped.copy()
+        goal[r.p] += TWO_PI * shift
+        d = goal - plan.start
+        q, dq, ddq = plan.start + np.outer(s, d), np.outer(ds, d), np.outer(dds, d)
+    else:
+        smp = plan.sample(tk)
+        q, dq, ddq = smp.q, smp.dq, smp.ddq
+    U = np.clip(ddq[:, r.a] / us, -1.0, 1.0)
     X = np.concatenate([q, dq], axis=1) / xs
     return np.concatenate([X.ravel(), U.ravel(), [T0]]), T0
 
@@ -475,12 +499,14 @@ class _Bounds:
     jerk_step: np.ndarray  # (na,) |ΔU| / T allowed per interval, scaled; inf for none
 
 
-def _solve(plan: Plan, shift: int, options: PolishOptions, dyn: _Dynamics,
-           margin: float = NODE_MARGIN, w_start: np.ndarray | None = None
+def _solve(plan: Plan, start: _Start, options: PolishOptions, dyn: _Dynamics,
+           margin: tuple[float, float] = (NODE_MARGIN, NODE_MARGIN),
+           w_start: np.ndarray | None = None, smoothing: float = SMOOTHING
            ) -> tuple[np.ndarray | None, _Bounds, str, int]:
-    """One IPOPT solve from the exact plan shifted by ``shift`` turns (or from ``w_start``),
-    the velocity and torque limits kept to ``margin`` of theirs at the nodes: (its solution
-    w, scaled, or None when it failed; the scaling and limits; status; iterations)."""
+    """One IPOPT solve from the warm start ``start`` (or from ``w_start``), the velocity and
+    torque limits kept to ``margin`` (velocity, torque) of theirs at the nodes: (its solution w, scaled, or
+    None when it failed; the scaling and limits; status; iterations)."""
+    shift = start.shift
     import casadi as ca
 
     r, cons = plan.robot, plan.constraints
@@ -493,16 +519,18 @@ def _solve(plan: Plan, shift: int, options: PolishOptions, dyn: _Dynamics,
     upper = np.broadcast_to(cons.upper, (n,)).astype(float).copy()
     xs = np.concatenate([np.ones(n), np.full(n, RATE_SCALE)])
     us = acc.copy()
-    sh = _Shooting(dyn, N, options.substeps, xs, us)
+    substeps = options.substeps or max(1, int(np.ceil(plan.durations.total
+                                                      / (N * SOLVE_STEP) - 1e-9)))
+    sh = _Shooting(dyn, N, substeps, xs, us)
     shoot, torque = _callbacks(sh, dyn, bool(np.isfinite(tq).any()))
     w = ca.MX.sym("w", sh.nw)
-    w0, T0 = _warm_start(plan, N, shift, xs, us)
+    w0, T0 = _warm_start(plan, N, shift, start.line, xs, us)
     if w_start is not None:
         w0 = w_start.copy()
     Us = ca.reshape(w[sh.iu:sh.nw - 1], na, N + 1)  # column k: node k (row-major U)
     T = w[-1]
     dU = Us[:, 1:] - Us[:, :-1]
-    J = T + SMOOTHING * T0 * ca.sumsqr(dU)
+    J = T + smoothing * T0 * ca.sumsqr(dU)
     g, lbg, ubg = [shoot(w)], [np.zeros(sh.ng)], [np.zeros(sh.ng)]
     for j in np.flatnonzero(np.isfinite(jerk)):
         # |U_k+1 − U_k| ≤ jerk · T / N (the jerk of a linear piece, rad/s³).
@@ -511,19 +539,24 @@ def _solve(plan: Plan, shift: int, options: PolishOptions, dyn: _Dynamics,
         lbg += [np.full(N, -np.inf), np.zeros(N)]
         ubg += [np.zeros(N), np.full(N, np.inf)]
     if torque is not None:
-        lim = np.where(np.isfinite(tq), margin * tq, np.inf)
+        lim = np.where(np.isfinite(tq), margin[1] * tq, np.inf)
         g.append(torque(w))
         lbg.append(np.tile(-lim, N + 1))
         ubg.append(np.tile(lim, N + 1))
     goal = plan.goal_unwrapped.copy()
     goal[r.p] += TWO_PI * shift
-    lbx = np.tile(np.concatenate([lower, -margin * vel]) / xs, (N + 1, 1))
-    ubx = np.tile(np.concatenate([upper, margin * vel]) / xs, (N + 1, 1))
+    lbx = np.tile(np.concatenate([lower, -margin[0] * vel]) / xs, (N + 1, 1))
+    ubx = np.tile(np.concatenate([upper, margin[0] * vel]) / xs, (N + 1, 1))
     lbx[0] = ubx[0] = np.concatenate([plan.start, plan.start_velocity]) / xs
     lbx[-1] = ubx[-1] = np.concatenate([goal, np.zeros(n)]) / xs
     w0[:sh.iu] = np.clip(w0[:sh.iu], lbx.ravel(), ubx.ravel())
-    lbw = np.concatenate([lbx.ravel(), -np.ones(na * (N + 1)), [0.2 * T0]])
-    ubw = np.concatenate([ubx.ravel(), np.ones(na * (N + 1)), [T0]])
+    lbu, ubu = -np.ones((N + 1, na)), np.ones((N + 1, na))
+    # Under a jerk limit the motion starts and ends with zero acceleration (rest to rest).
+    lbu[[0, -1]] = np.where(np.isfinite(jerk), 0.0, -1.0)
+    ubu[[0, -1]] = np.where(np.isfinite(jerk), 0.0, 1.0)
+    w0[sh.iu:sh.nw - 1] = np.clip(w0[sh.iu:sh.nw - 1], lbu.ravel(), ubu.ravel())
+    lbw = np.concatenate([lbx.ravel(), lbu.ravel(), [0.2 * T0]])
+    ubw = np.concatenate([ubx.ravel(), ubu.ravel(), [T0]])
     ipopt = {
         "hessian_approximation": "limited-memory", "limited_memory_max_history": 6,
         "tol": options.tol, "constr_viol_tol": 1e-10, "acceptable_tol": 1e-6,
@@ -552,28 +585,45 @@ REFINE_TOL = 1e-11
 
 def _refine(sh: _Shooting, w: np.ndarray, bounds: _Bounds) -> tuple[np.ndarray, float]:
     """The solve's solution made exact on the fine shooting ``sh`` (RK4 with
-    :data:`FINE_STEPS` per interval): minimum-norm Newton steps on its defects in the
-    interior nodes' states, the duration and the controls off their bounds (those on an
-    acceleration or jerk bound stay there; a control that reaches one joins them). The
-    ends stay at the start and the goal. Returns w and the largest defect left (scaled)."""
-    from scipy.sparse import csc_matrix
+    :data:`FINE_STEPS` per interval): minimum-norm Newton steps on its defects, over the
+    interior nodes' states, the controls and the duration, with the bounds the solution
+    touches held as equalities (a control on its acceleration bound stays there; a jump
+    ΔU on its jerk bound stays on it as T moves: both are linear). The ends stay at the
+    start and the goal. Returns w and the largest defect left (scaled)."""
+    from scipy.sparse import coo_matrix, csc_matrix, vstack
     from scipy.sparse.linalg import spsolve
 
     N, nx, na = sh.N, sh.nx, sh.na
     w = w.copy()
-    fixed = np.zeros(sh.nw, dtype=bool)
-    fixed[:nx] = fixed[N * nx:sh.iu] = True  # the start and the goal
+    free = np.ones(sh.nw, dtype=bool)
+    free[:nx] = free[N * nx:sh.iu] = False  # the start and the goal
+    cols_free = np.flatnonzero(free)
+    where = np.full(sh.nw, -1)
+    where[cols_free] = np.arange(cols_free.size)
 
-    def pin_controls() -> None:
+    def active() -> Any:
+        """The touched bounds as rows A δ = 0 over the free variables."""
         U = w[sh.iu:sh.nw - 1].reshape(N + 1, na)
-        on = np.abs(U) >= 1.0 - 1e-7
+        r_, c_, v_ = [], [], []
+        row = 0
+        held = np.abs(U) >= 1.0 - 1e-7
+        held[[0, -1]] |= np.isfinite(bounds.jerk_step)[None, :]  # at rest under a jerk limit
+        for k, j in zip(*np.nonzero(held)):
+            r_.append(row)
+            c_.append(where[sh.iu + k * na + j])
+            v_.append(1.0)
+            row += 1
         step = bounds.jerk_step * w[-1]
-        dU = np.abs(np.diff(U, axis=0)) >= (1.0 - 1e-7) * step
-        on[:-1] |= dU
-        on[1:] |= dU
-        fixed[sh.iu:sh.nw - 1] |= on.ravel()
+        dU = np.diff(U, axis=0)
+        for k, j in zip(*np.nonzero(np.abs(dU) >= (1.0 - 1e-7) * step[None, :])):
+            # d(U_k+1 − U_k) − sign · jerk_step · dT = 0
+            r_ += [row, row, row]
+            c_ += [where[sh.iu + (k + 1) * na + j], where[sh.iu + k * na + j],
+                   where[sh.nw - 1]]
+            v_ += [1.0, -1.0, -float(np.sign(dU[k, j])) * bounds.jerk_step[j]]
+            row += 1
+        return coo_matrix((v_, (r_, c_)), shape=(row, cols_free.size))
 
-    pin_controls()
     rows, cols = sh.rows[sh.perm], sh.cols[sh.perm]
     worst = np.inf
     for _ in range(REFINE_STEPS):
@@ -581,16 +631,34 @@ def _refine(sh: _Shooting, w: np.ndarray, bounds: _Bounds) -> tuple[np.ndarray, 
         worst = float(np.abs(g).max())
         if worst <= REFINE_TOL:
             break
-        free = np.flatnonzero(~fixed)
-        J = csc_matrix((vals, (rows, cols)), shape=(sh.ng, sh.nw))[:, free]
-        y = spsolve((J @ J.T).tocsc(), g)
-        w[free] -= J.T @ y
-        U = w[sh.iu:sh.nw - 1]
-        np.clip(U, -1.0, 1.0, out=U)
-        pin_controls()
+        J = csc_matrix((vals, (rows, cols)), shape=(sh.ng, sh.nw))[:, cols_free]
+        A = active()
+        K = vstack([J, A]).tocsc()
+        rhs = np.concatenate([g, np.zeros(A.shape[0])])
+        with np.errstate(all="ignore"):
+            y = spsolve((K @ K.T).tocsc(), rhs)
+        if not np.all(np.isfinite(y)):
+            break  # the touched bounds leave too little to close the defects
+        w[cols_free] -= K.T @ y
+        np.clip(w[sh.iu:sh.nw - 1], -1.0, 1.0, out=w[sh.iu:sh.nw - 1])
     else:
         worst = float(np.abs(sh.evaluate(w)[0]).max())
     return w, worst
+
+
+def _jerk_excess(plan: Plan) -> str:
+    """The joint whose jerk limit the motion passes (its accelerations are linear between
+    the nodes: the jerk of each piece), or ''."""
+    r = plan.robot
+    jerk = np.broadcast_to(plan.constraints.jerk, (r.a.size,))
+    if not np.isfinite(jerk).any():
+        return ""
+    t = np.asarray(plan.breaks())
+    ddq = plan.sample(t).ddq[:, r.a]
+    ddq[-1] = plan.sample(t[-1] - 1e-9 * (t[-1] - t[-2])).ddq[0, r.a]  # U_N, not the rest
+    slope = np.abs(np.diff(ddq, axis=0)) / np.diff(t)[:, None]
+    bad = np.flatnonzero((slope > jerk * (1.0 + 1e-6)).any(axis=0))
+    return r.joint_names[int(r.a[bad[0]])] if bad.size else ""
 
 
 def _positions_held(plan: Plan) -> str:
@@ -626,6 +694,9 @@ def polish_plan(plan: Plan, options: PolishOptions | None = None, replay_rate: f
     """
     require_casadi()
     options = options if options is not None else PolishOptions()
+    if not (isinstance(replay_rate, (int, float, np.floating)) and np.isfinite(replay_rate)
+            and replay_rate > 0):
+        raise InputError(f"replay_rate must be a positive rate in Hz, got {replay_rate!r}")
     if not isinstance(options, PolishOptions):
         raise InputError(f"polish options must be a nonholo.PolishOptions, got {options!r}")
     if plan.kind != "exact":
@@ -638,32 +709,47 @@ def polish_plan(plan: Plan, options: PolishOptions | None = None, replay_rate: f
         raise InputError("polishing needs a finite acceleration limit on every active joint "
                          "(max_acc)")
     began = time.perf_counter()
-    dyn = _Dynamics(r)
     T0 = plan.durations.total
-    shifts = [d for d in dict.fromkeys(options.turns) if d == 0 or plan.wraps]
-    tries: list[tuple[int, float, str]] = []
-    best: tuple[PolishedPlan, float] | None = None
+    unknown = [type(c).__name__ for c in plan.constraints.items if type(c) not in _HELD]
+    if unknown:
+        # A constraint of the user's own bounds the swings' factors; the solve cannot hold it.
+        reason = (f"the polish holds the planner's own limits only, not {', '.join(unknown)}: "
+                  "the exact plan keeps them")
+        log.warning("the polish left the exact plan in place: %s", reason)
+        return dataclasses.replace(plan, polish=PolishReport(
+            False, reason, T0, float("nan"), "", 0, time.perf_counter() - began))
+    dyn = _Dynamics(r)
+    starts = [_Start("exact plan", 0, False)]
+    if options.variants:
+        starts += [_Start(f"straight line{label}", d, True)
+                   for d, label in ((0, ""), (-1, " -2π"), (1, " +2π")) if d == 0 or plan.wraps]
+    tries: list[tuple[str, float, str]] = []
+    best: PolishedPlan | None = None
     reasons: list[str] = []
     iterations = status = None
     its = 0
-    for shift in shifts:
-        margin, w_start = NODE_MARGIN, None
+    for start in starts:
+        margin, w_start, smoothing = [NODE_MARGIN, NODE_MARGIN], None, SMOOTHING
         for _ in range(MARGIN_RETRIES + 1):
-            w, bounds, st, it = _solve(plan, shift, options, dyn, margin, w_start)
+            w, bounds, st, it = _solve(plan, start, options, dyn, (margin[0], margin[1]),
+                                       w_start, smoothing)
             its += it
             status = status or st
-            got = _candidate(plan, shift, options, dyn, w, bounds, st, it, replay_rate)
-            tries.append((int(shift), got.total, st))
+            got = _candidate(plan, start, options, dyn, w, bounds, st, it, replay_rate)
+            tries.append((start.label, got.total, st))
             if got.plan is not None:
-                if best is None or got.plan.durations.total < best[0].durations.total:
-                    best, status = (got.plan, got.landing), st
+                if best is None or got.plan.durations.total < best.durations.total:
+                    best, status = got.plan, st
                 break
             reasons.append(got.reason)
             if got.excess <= 1.0 or w is None:
                 break
-            # A limit passed between the nodes: solve again, from this solution, with the
-            # limits at the nodes tightened by the excess.
-            margin, w_start = margin / got.excess**2 / (1.0 + 1e-3), w
+            # A limit passed between the nodes: solve again, from this solution, with that
+            # limit tightened at the nodes by the excess (velocities scale as the excess,
+            # torques as its square) and smoother controls.
+            k = 0 if got.limit == "velocity" else 1
+            margin[k] /= got.excess ** (1 + k) * (1.0 + 1e-3)
+            w_start, smoothing = w, smoothing * RETRY_SMOOTHING
     iterations = its
     if best is None:
         reason = "; ".join(dict.fromkeys(reasons)) or "no warm start was tried"
@@ -673,44 +759,57 @@ def polish_plan(plan: Plan, options: PolishOptions | None = None, replay_rate: f
                               status or "", iterations, time.perf_counter() - began,
                               tuple(tries))
         return dataclasses.replace(plan, polish=report)
-    found, landing = best
+    found = best
     report = PolishReport(True, "", T0, found.durations.total, status or "", iterations,
-                          time.perf_counter() - began, tuple(tries), landing)
+                          time.perf_counter() - began, tuple(tries))
     return dataclasses.replace(found, polish=report)
 
 
+#: The constraints the solve holds (limits at the nodes; the clearance by the check after it).
+_HELD = (AccelerationLimit, VelocityLimit, TorqueLimit, JerkLimit, PositionLimit, Clearance)
+
 #: Solves again with tightened node limits when the sampled motion passes one between nodes.
-MARGIN_RETRIES = 1
+MARGIN_RETRIES = 2
 
 
 @dataclass
 class _Outcome:
     """One warm start's result: the plan (None when refused), why not, its duration (NaN
-    without a solution), the limit excess that refused it (1 for none) and its landing."""
+    without a solution), and the limit excess that refused it (1 for none) and its kind."""
 
     plan: PolishedPlan | None
     reason: str
     total: float
     excess: float = 1.0
-    landing: float = float("nan")
+    limit: str = ""
 
 
-def _candidate(plan: Plan, shift: int, options: PolishOptions, dyn: _Dynamics,
+@dataclass(frozen=True)
+class _Start:
+    """A warm start: its name, the shift of the passive goal (turns), a straight line or the
+    exact plan."""
+
+    label: str
+    shift: int
+    line: bool
+
+
+def _candidate(plan: Plan, start: _Start, options: PolishOptions, dyn: _Dynamics,
                w: np.ndarray | None, bounds: _Bounds, status: str, iters: int,
                replay_rate: float) -> _Outcome:
     """The solve's solution refined, re-integrated into a :class:`PolishedPlan` and checked
     (see :func:`polish_plan`)."""
     r, T0 = plan.robot, plan.durations.total
+    shift = start.shift
     if w is None:
-        return _Outcome(None, f"IPOPT stopped with '{status}' after {iters} iterations"
-                        + (f" (from the plan shifted {shift:+d} turn)" if shift else ""),
-                        float("nan"))
+        return _Outcome(None, f"IPOPT stopped with '{status}' after {iters} iterations from "
+                        f"the {start.label}", float("nan"))
     fine = _Shooting(dyn, options.nodes, FINE_STEPS, bounds.xs, bounds.us)
     w, left = _refine(fine, w, bounds)
     X, U, T = fine.unpack(w)
     if not left <= REFINE_TOL * 1e3:
         return _Outcome(None, f"the solve's motion does not close on the fine integration (a "
-                        f"defect of {left:.2g} is left)", T)
+                        f"defect of {left:.2g} is left): try more nodes", T)
     if not T < T0 * (1.0 - 1e-9):
         return _Outcome(None, f"the solve is no shorter than the exact plan ({T:.4g} s)", T)
     xs, acc = fine.states(w)
@@ -734,7 +833,10 @@ def _candidate(plan: Plan, shift: int, options: PolishOptions, dyn: _Dynamics,
     factor, name = limit_excess(cand)
     if factor > 1.0 + 1e-6:
         return _Outcome(None, f"its sampled motion passes the {name} limit by "
-                        f"{100 * (factor - 1):.3g} %", T, factor)
+                        f"{100 * (factor - 1):.3g} %", T, factor, name.split()[0])
+    jerk = _jerk_excess(cand)
+    if jerk:
+        return _Outcome(None, f"its sampled motion passes the jerk limit of {jerk}", T)
     joint = _positions_held(cand)
     if joint:
         return _Outcome(None, f"its sampled motion leaves the position limits of {joint}", T)
@@ -748,4 +850,4 @@ def _candidate(plan: Plan, shift: int, options: PolishOptions, dyn: _Dynamics,
     if chk.final_error > LANDING_TOL:
         return _Outcome(None, f"a replay of its torques ends {chk.final_error:.2g} rad from the "
                         "goal", T)
-    return _Outcome(cand.with_check(chk), "", T, 1.0, landing)  # type: ignore[arg-type]
+    return _Outcome(cand.with_check(chk), "", T)  # type: ignore[arg-type]

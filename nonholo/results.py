@@ -134,9 +134,8 @@ class PolishReport:
         status: The optimiser's return status (IPOPT's), of the best try.
         iterations: The optimiser's iterations, all tries.
         wall: Time spent polishing, s (the solves, the re-integration and the check).
-        tries: (shift of the passive goal in turns, duration s or NaN, status) of each
-            warm start: the exact plan (0) and its turn-shifted variants (±1).
-        landing: max |θ(T) − goal| of the polished motion's own integration, rad.
+        tries: (warm start, duration s or NaN, status) of each solve: from the exact plan,
+            and with ``variants`` from straight lines to the goal and its turn-shifted copies.
     """
 
     accepted: bool
@@ -146,8 +145,7 @@ class PolishReport:
     status: str
     iterations: int
     wall: float
-    tries: tuple[tuple[int, float, str], ...] = ()
-    landing: float = float("nan")
+    tries: tuple[tuple[str, float, str], ...] = ()
 
     def summary(self) -> dict[str, Any]:
         return {**dataclasses.asdict(self), "tries": [list(t) for t in self.tries]}

@@ -63,7 +63,8 @@ class PlanFile:
     def from_plan(cls, plan: Plan, rate: float = 1000.0) -> PlanFile:
         r = plan.robot
         smp = plan.sample_rate(rate)
-        shift = 2 * np.pi * plan.turns
+        # A polished motion's tables are the exact plan's it polished (its own turns).
+        shift = 2 * np.pi * getattr(plan, "exact", plan).turns
         act = []
         for sw, s in ((plan.swing_a, plan.path_a.s), (plan.swing_b, plan.path_b.s)):
             f, df = sw.profile.f(s), sw.profile.df(s)

@@ -441,7 +441,7 @@ class PolishedPlan(Plan):
         q = q0 + s * (v0 + s * (0.5 * a0 + s * (c3 + s * (c4 + s * c5))))
         dq = (v0 + s * (a0 + s * (3 * c3 + s * (4 * c4 + s * 5 * c5)))) / h
         ddq = (a0 + s * (6 * c3 + s * (12 * c4 + s * 20 * c5))) / (h * h)
-        moving = (t >= 0.0) & (t < T)
+        moving = (t >= 0.0) & (t <= T)  # at T: the motion's end (its last torque)
         dq[~moving] = 0.0
         ddq[~moving] = 0.0
         phase = np.where(moving, Phase.MOTION, Phase.REST)

@@ -209,3 +209,20 @@ def test_a_constraint_of_ones_own_keeps_the_exact_plan(arm: nonholo.Underactuate
     p = nonholo.plan(arm, [0.0, 0.0], [1.0, -2.0], constraints=[Workspace()], polish=True)
     assert p.kind == "exact" and p.polish is not None and not p.polish.accepted
     assert "Workspace" in p.polish.reason
+
+
+def test_mujoco_replays_the_polished_motion(polished: nonholo.Plan) -> None:
+    """A second engine, reading the URDF itself: the polished torques of a 1 kHz file replayed
+    in MuJoCo (each held over its 0.1 ms step, as MuJoCo does) end where Pinocchio's replay
+    does; with the active joints servoed along the file, on the goal. (Open loop, the hold's
+    lag, amplified by this sensitive motion, leaves a few mrad.)"""
+    pytest.importorskip("mujoco", reason="MuJoCo is the optional extra nonholo[mujoco]")
+    from nonholo.mjcf import replay
+    from nonholo.planfile import PlanFile
+
+    file = PlanFile.from_plan(polished, 1000.0)
+    a = replay(polished.robot, file, engine="mujoco")
+    b = replay(polished.robot, file, engine="pinocchio")
+    assert abs(a.final_passive_error - b.final_passive_error) <= 1e-6, (a, b)
+    c = replay(polished.robot, file, engine="mujoco", closed_loop=True)
+    assert c.final_error <= 1e-4 and c.final_rate <= 5e-3, c

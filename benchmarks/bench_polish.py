@@ -103,7 +103,7 @@ def _print_rows(rows: list[Row]) -> None:
 def _summary(rows: list[Row]) -> None:
     print("\nsummary per group (shorter: than the --optimize-profiles plan)")
     print(f"{'group':<22}{'polish':<10}{'cases':>6}{'polished':>9}{'median shorter':>15}"
-          f"{'min':>7}{'max':>7}{'never longer':>13}{'polish s med / worst':>22}"
+          f"{'mean':>7}{'min':>7}{'max':>7}{'never longer':>13}{'polish s med / worst':>22}"
           f"{'plan s med':>11}{'ratio':>7}{'worst landing rad':>19}")
     for group in dict.fromkeys(r.group for r in rows):
         rs = [r for r in rows if r.group == group]
@@ -121,7 +121,9 @@ def _summary(rows: list[Row]) -> None:
             med = statistics.median(short) if short else np.nan
             lo = min(short) if short else np.nan
             hi = max(short) if short else np.nan
-            print(f"{group:<22}{name:<10}{len(rs):>6}{len(ok):>9}{med:>14.1f}%{lo:>6.1f}%"
+            mean = float(np.mean(short)) if short else np.nan
+            print(f"{group:<22}{name:<10}{len(rs):>6}{len(ok):>9}{med:>14.1f}%{mean:>6.1f}%"
+                  f"{lo:>6.1f}%"
                   f"{hi:>6.1f}%{'yes' if never else 'NO':>13}{med_w:>12.2f} / {max(walls):<7.2f}"
                   f"{med_p:>11.2f}{med_w / med_p:>7.2f}{land:>19.1e}")
 

@@ -96,7 +96,7 @@ class PolishOptions:
     substeps: int | None = None
     max_iter: int = 200
     variants: bool = False
-    tol: float = 1e-8
+    tol: float = 1e-6
     max_wall: float = 20.0
 
     def __post_init__(self) -> None:
@@ -501,13 +501,15 @@ class _Bounds:
 
 def _solve(plan: Plan, start: _Start, options: PolishOptions, dyn: _Dynamics,
            margin: tuple[float, float] = (NODE_MARGIN, NODE_MARGIN),
-           w_start: np.ndarray | None = None, smoothing: float = SMOOTHING
-           ) -> tuple[np.ndarray | None, _Bounds, str, int]:
-    """One IPOPT solve from the warm start ``start`` (or from ``w_start``), the velocity and
-    torque limits kept to ``margin`` (velocity, torque) of theirs at the nodes: (its solution w, scaled, or
-    None when it failed; the scaling and limits; status; iterations)."""
-    shift = start.shift
+           w_start: _Solution | None = None, smoothing: float = SMOOTHING
+           ) -> tuple[_Solution | None, _Bounds, str, int]:
+    """One IPOPT solve from the warm start ``start`` (or from an earlier solution
+    ``w_start``, its multipliers too), the velocity and torque limits kept to ``margin``
+    (velocity, torque) of theirs at the nodes: (its solution, or None when it failed; the
+    scaling and limits; status; iterations)."""
     import casadi as ca
+
+    shift = start.shift
 
     r, cons = plan.robot, plan.constraints
     n, na, N = r.n, r.a.size, options.nodes
@@ -526,7 +528,7 @@ def _solve(plan: Plan, start: _Start, options: PolishOptions, dyn: _Dynamics,
     w = ca.MX.sym("w", sh.nw)
     w0, T0 = _warm_start(plan, N, shift, start.line, xs, us)
     if w_start is not None:
-        w0 = w_start.copy()
+        w0 = w_start.w.copy()
     Us = ca.reshape(w[sh.iu:sh.nw - 1], na, N + 1)  # column k: node k (row-major U)
     T = w[-1]
     dU = Us[:, 1:] - Us[:, :-1]
@@ -563,19 +565,31 @@ def _solve(plan: Plan, start: _Start, options: PolishOptions, dyn: _Dynamics,
         "acceptable_constr_viol_tol": 1e-9, "acceptable_iter": 5,
         "max_iter": options.max_iter, "max_wall_time": options.max_wall, "print_level": 0,
         "mu_strategy": "adaptive", "nlp_scaling_method": "gradient-based",
-        "bound_push": 1e-6, "bound_frac": 1e-6, "mu_init": 1e-3,
+        "bound_push": 1e-6, "bound_frac": 1e-6, "mu_init": 1e-3 if w_start is None else 1e-5,
         "warm_start_init_point": "yes", "sb": "yes",
     }
     solver = ca.nlpsol("polish", "ipopt", {"x": w, "f": J, "g": ca.vertcat(*g)},
                        {"ipopt": ipopt, "print_time": False})
-    sol = solver(x0=w0, lbx=lbw, ubx=ubw, lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
+    warm = {} if w_start is None else {"lam_x0": w_start.lam_x, "lam_g0": w_start.lam_g}
+    sol = solver(x0=w0, lbx=lbw, ubx=ubw, lbg=np.concatenate(lbg), ubg=np.concatenate(ubg),
+                 **warm)
     stats = solver.stats()
     status = str(stats.get("return_status", "unknown"))
     iters = int(stats.get("iter_count", 0))
     bounds = _Bounds(xs, us, np.where(np.isfinite(jerk), jerk / us / N, np.inf))
     if not stats.get("success", False):
         return None, bounds, status, iters
-    return np.array(sol["x"]).ravel(), bounds, status, iters
+    return (_Solution(np.array(sol["x"]).ravel(), np.array(sol["lam_x"]).ravel(),
+                      np.array(sol["lam_g"]).ravel()), bounds, status, iters)
+
+
+@dataclass(frozen=True)
+class _Solution:
+    """A solve's variables (scaled) and its multipliers (a retry's warm start)."""
+
+    w: np.ndarray
+    lam_x: np.ndarray
+    lam_g: np.ndarray
 
 
 #: The refinement's Newton steps, and the defect (scaled) it must reach.
@@ -730,26 +744,30 @@ def polish_plan(plan: Plan, options: PolishOptions | None = None, replay_rate: f
     its = 0
     for start in starts:
         margin, w_start, smoothing = [NODE_MARGIN, NODE_MARGIN], None, SMOOTHING
-        for _ in range(MARGIN_RETRIES + 1):
-            w, bounds, st, it = _solve(plan, start, options, dyn, (margin[0], margin[1]),
-                                       w_start, smoothing)
+        for retry in range(MARGIN_RETRIES + 1):
+            sol, bounds, st, it = _solve(plan, start, options, dyn, (margin[0], margin[1]),
+                                         w_start, smoothing)
             its += it
             status = status or st
-            got = _candidate(plan, start, options, dyn, w, bounds, st, it, replay_rate)
+            got = _candidate(plan, start, options, dyn, None if sol is None else sol.w, bounds,
+                             st, it, replay_rate)
             tries.append((start.label, got.total, st))
             if got.plan is not None:
                 if best is None or got.plan.durations.total < best.durations.total:
                     best, status = got.plan, st
                 break
             reasons.append(got.reason)
-            if got.excess <= 1.0 or w is None:
+            if got.excess <= 1.0 or sol is None:
                 break
             # A limit passed between the nodes: solve again, from this solution, with that
             # limit tightened at the nodes by the excess (velocities scale as the excess,
-            # torques as its square) and smoother controls.
+            # torques as its square), and smoother controls.
             k = 0 if got.limit == "velocity" else 1
             margin[k] /= got.excess ** (1 + k) * (1.0 + 1e-3)
-            w_start, smoothing = w, smoothing * RETRY_SMOOTHING
+            # (The smoothing from the second retry on: it changes the optimum the multipliers
+            # belong to, and the first tightening alone usually does.)
+            smoothing *= RETRY_SMOOTHING if retry else 1.0
+            w_start = sol
     iterations = its
     if best is None:
         reason = "; ".join(dict.fromkeys(reasons)) or "no warm start was tried"

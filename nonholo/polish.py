@@ -100,17 +100,25 @@ class PolishOptions:
     max_wall: float = 20.0
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.nodes, int) and self.nodes >= 4):
+        def whole(x: object, least: int) -> bool:
+            return (isinstance(x, (int, np.integer)) and not isinstance(x, bool)
+                    and int(x) >= least)
+
+        def positive(x: object) -> bool:
+            return (isinstance(x, (int, float, np.integer, np.floating))
+                    and not isinstance(x, bool) and bool(np.isfinite(x)) and float(x) > 0)
+
+        if not whole(self.nodes, 4):
             raise InputError(f"polish nodes must be an integer >= 4, got {self.nodes!r}")
-        if self.substeps is not None and not (isinstance(self.substeps, int)
-                                              and self.substeps >= 1):
+        if self.substeps is not None and not whole(self.substeps, 1):
             raise InputError(f"polish substeps must be an integer >= 1, got {self.substeps!r}")
-        if not (isinstance(self.max_iter, int) and self.max_iter >= 1):
+        if not whole(self.max_iter, 1):
             raise InputError(f"polish max_iter must be an integer >= 1, got {self.max_iter!r}")
         if not isinstance(self.variants, bool):
             raise InputError(f"polish variants must be True or False, got {self.variants!r}")
-        if not (self.tol > 0 and self.max_wall > 0):
-            raise InputError("polish tol and max_wall must be positive")
+        if not (positive(self.tol) and positive(self.max_wall)):
+            raise InputError(f"polish tol and max_wall must be positive numbers, got "
+                             f"{self.tol!r} and {self.max_wall!r}")
 
 
 # ------------------------------------------------------------------------ the dynamics
@@ -740,7 +748,7 @@ def polish_plan(plan: Plan, options: PolishOptions | None = None, replay_rate: f
     tries: list[tuple[str, float, str]] = []
     best: PolishedPlan | None = None
     reasons: list[str] = []
-    iterations = status = None
+    status = ""  # IPOPT's, of the best motion (or of the first solve when none passes)
     its = 0
     for start in starts:
         margin, w_start, smoothing = [NODE_MARGIN, NODE_MARGIN], None, SMOOTHING
@@ -768,19 +776,16 @@ def polish_plan(plan: Plan, options: PolishOptions | None = None, replay_rate: f
             # belong to, and the first tightening alone usually does.)
             smoothing *= RETRY_SMOOTHING if retry else 1.0
             w_start = sol
-    iterations = its
     if best is None:
         reason = "; ".join(dict.fromkeys(reasons)) or "no warm start was tried"
         log.warning("the polish left the exact plan in place: %s", reason)
         done = [t for _, t, _ in tries if np.isfinite(t)]
         report = PolishReport(False, reason, T0, min(done) if done else float("nan"),
-                              status or "", iterations, time.perf_counter() - began,
-                              tuple(tries))
+                              status, its, time.perf_counter() - began, tuple(tries))
         return dataclasses.replace(plan, polish=report)
-    found = best
-    report = PolishReport(True, "", T0, found.durations.total, status or "", iterations,
+    report = PolishReport(True, "", T0, best.durations.total, status, its,
                           time.perf_counter() - began, tuple(tries))
-    return dataclasses.replace(found, polish=report)
+    return dataclasses.replace(best, polish=report)
 
 
 #: The constraints the solve holds (limits at the nodes; the clearance by the check after it).
@@ -863,8 +868,10 @@ def _candidate(plan: Plan, start: _Start, options: PolishOptions, dyn: _Dynamics
         return _Outcome(None, f"its check lands a segment {chk.defect:.2g} rad and "
                         f"{chk.defect_rate:.2g} rad/s off (re-simulated by forward dynamics)", T)
     if not keeps_clearance(cand, chk):
-        return _Outcome(None, f"it comes {100 * chk.clearance:.3g} cm close "
-                        f"({chk.clearance_pair}), within the clearance", T)
+        where = (f"comes {100 * chk.clearance:.3g} cm close" if chk.clearance >= 0
+                 else f"passes {-100 * chk.clearance:.3g} cm into")
+        return _Outcome(None, f"its motion {where} ({chk.clearance_pair}), within the "
+                        "clearance (the solve does not hold it; the check does)", T)
     if chk.final_error > LANDING_TOL:
         return _Outcome(None, f"a replay of its torques ends {chk.final_error:.2g} rad from the "
                         "goal", T)

@@ -226,3 +226,47 @@ def test_mujoco_replays_the_polished_motion(polished: nonholo.Plan) -> None:
     assert abs(a.final_passive_error - b.final_passive_error) <= 1e-6, (a, b)
     c = replay(polished.robot, file, engine="mujoco", closed_loop=True)
     assert c.final_error <= 1e-4 and c.final_rate <= 5e-3, c
+
+
+def test_a_polished_motion_through_an_obstacle_is_refused() -> None:
+    """The clearance is checked on the polished motion like on any plan: a ball where the
+    polished motion passes, clear of the exact plan, leaves the exact plan in place."""
+    from pathlib import Path
+
+    from nonholo.collision import CollisionWorld, Scene, sphere
+
+    import pinocchio as pin
+
+    arm = nonholo.load(urdf=Path(__file__).parent / "data" / "planar_2r_collision.urdf")
+    goal = [2.5, 3.0]
+    exact = nonholo.plan(arm, [0.0, 0.0], goal, optimize_profiles=True)
+    fast = polish_plan(exact)
+    assert fast.kind == "polished"
+    data = arm.model.createData()
+
+    def tip(theta: np.ndarray) -> np.ndarray:
+        pin.forwardKinematics(arm.model, data, arm.configuration(theta[None])[:, 0])
+        return data.oMi[2].act(np.array([0.3, 0.0, 0.0]))
+
+    def closest(plan: nonholo.Plan, world: CollisionWorld) -> float:
+        t = np.linspace(0.0, plan.durations.total, 2001)
+        d = world.distances(plan.sample(t).q)
+        return float(d[:, [i for i, p in enumerate(world.pairs) if "ball" in p]].min())
+
+    for t in np.linspace(0.05, 0.95, 37) * fast.durations.total:
+        at = tip(fast.sample(np.array([t])).q[0])
+        if np.linalg.norm(at[:2]) < 0.36:  # within link 1's sweep: the exact plan's too
+            continue
+        ball = sphere(0.008, at, name="ball")
+        world = CollisionWorld(arm, Scene(obstacles=(ball,)))
+        if closest(exact, world) > 0.012:
+            break
+    else:
+        pytest.skip("the polished motion stays near the exact plan's path everywhere")
+    assert closest(fast, world) < 0.0
+    p = nonholo.plan(arm, [0.0, 0.0], goal, optimize_profiles=True,
+                     scene=Scene(obstacles=(ball,)), polish=True)
+    # The solve does not see the ball (the clearance is checked after it): refused.
+    assert p.kind == "exact" and p.polish is not None and not p.polish.accepted
+    assert "ball" in p.polish.reason and "clearance" in p.polish.reason
+    assert p.check is not None and p.check.clearance >= 0.01

@@ -701,8 +701,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
                 else f"; finished at t = {sim.finished_at:.3f} s")
         print(f"{args.controller} on {robot.name}: final error {sim.final_error:.2e} rad "
               f"(passive {sim.final_passive_error:+.2e} rad), final speed "
-              f"{sim.final_rate:.2e} rad/s, {rest}{done}; kappa_B {sim.kappa_b:.4f} "
-              f"(planned {result.kappa_b:.4f}); planned total {result.durations.total:.3f} s")
+              f"{sim.final_rate:.2e} rad/s, {rest}{done}; "
+              + (f"kappa_B {sim.kappa_b:.4f} (planned {result.kappa_b:.4f}); "
+                 if result.kind == "exact" else "a polished motion; ")
+              + f"planned total {result.durations.total:.3f} s")
         if sim.replans:
             print(_replan_line(sim.replans))
         if args.out:

@@ -186,9 +186,12 @@ class Controller:
             raise InputError(f"unknown controller '{law}': use feedback or feedforward")
         if start_phase not in ("a", "b"):
             raise InputError(f"unknown start phase '{start_phase}': use a or b")
-        if plan.kind != "exact" and (law == "feedback" or start_phase != "a"):
+        if plan.kind != "exact" and law == "feedback":
             raise InputError("a polished plan has no swings for the Sec. 4 law to track: run "
                              "it with the landing controller or feed-forward")
+        if plan.kind != "exact" and start_phase != "a":
+            raise InputError("a polished plan has no Swing B to start from: start it from the "
+                             "beginning (start_phase='a', --from a)")
         self.plan = plan
         self.robot: UnderactuatedRobot = plan.robot
         self.law = law

@@ -185,7 +185,7 @@ def _plan_one(spec: RobotSpec, start: tuple[float, ...], goal: tuple[float, ...]
 
 
 #: What a map sets itself for every goal: not for the caller to pass.
-_OWN = ("robot", "start", "goal", "verify", "cache")
+_OWN = ("robot", "start", "goal", "verify", "cache", "polish")  # a map's cells are exact plans
 
 
 def _check_plan_kwargs(kwargs: Mapping[str, Any]) -> None:

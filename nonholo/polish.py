@@ -83,13 +83,14 @@ class PolishOptions:
         nodes: Node intervals N of the multiple shooting (the controls are N + 1 nodes).
         substeps: RK4 steps per interval in the solve; default (None) as many as keep a step
             within :data:`SOLVE_STEP` over the exact plan's duration.
-        max_iter: IPOPT's iteration cap (per warm start).
+        max_iter: IPOPT's iteration cap, per solve.
         variants: Besides the exact plan, start from straight lines (every joint, on the
             cycloid's time law) to the goal and, for a passive joint without position limits,
-            to its turn-shifted copies (the passive goal ± 2π): up to four solves instead of
-            one, each slower from its poorer guess; the shortest motion that passes wins.
+            to its turn-shifted copies (the passive goal ± 2π): up to four warm starts instead
+            of one (each solved again up to twice when a limit is passed between the nodes),
+            slower from their poorer guesses; the shortest motion that passes wins.
         tol: IPOPT's tolerance.
-        max_wall: IPOPT's wall-time cap per warm start, s.
+        max_wall: IPOPT's wall-time cap, per solve, s.
     """
 
     nodes: int = 50
@@ -505,6 +506,7 @@ class _Bounds:
     xs: np.ndarray
     us: np.ndarray
     jerk_step: np.ndarray  # (na,) |ΔU| / T allowed per interval, scaled; inf for none
+    substeps: int  # RK4 steps per interval of the solve
 
 
 def _solve(plan: Plan, start: _Start, options: PolishOptions, dyn: _Dynamics,
@@ -584,7 +586,7 @@ def _solve(plan: Plan, start: _Start, options: PolishOptions, dyn: _Dynamics,
     stats = solver.stats()
     status = str(stats.get("return_status", "unknown"))
     iters = int(stats.get("iter_count", 0))
-    bounds = _Bounds(xs, us, np.where(np.isfinite(jerk), jerk / us / N, np.inf))
+    bounds = _Bounds(xs, us, np.where(np.isfinite(jerk), jerk / us / N, np.inf), substeps)
     if not stats.get("success", False):
         return None, bounds, status, iters
     return (_Solution(np.array(sol["x"]).ravel(), np.array(sol["lam_x"]).ravel(),
@@ -696,10 +698,13 @@ def _positions_held(plan: Plan) -> str:
 def require_casadi() -> None:
     """Raise :class:`~nonholo.errors.InputError` when CasADi (with IPOPT) is not installed."""
     try:
-        import casadi  # noqa: F401
+        import casadi
     except ImportError:
         raise InputError("polishing needs CasADi (IPOPT): pip install 'nonholo[polish]'"
                          ) from None
+    if not casadi.has_nlpsol("ipopt"):
+        raise InputError("this CasADi has no IPOPT plugin: pip install 'nonholo[polish]' "
+                         "(the PyPI wheel has it)")
 
 
 def polish_plan(plan: Plan, options: PolishOptions | None = None, replay_rate: float = 1000.0
@@ -765,7 +770,7 @@ def polish_plan(plan: Plan, options: PolishOptions | None = None, replay_rate: f
                     best, status = got.plan, st
                 break
             reasons.append(got.reason)
-            if got.excess <= 1.0 or sol is None:
+            if got.excess <= 1.0 or sol is None or got.limit not in ("velocity", "torque"):
                 break
             # A limit passed between the nodes: solve again, from this solution, with that
             # limit tightened at the nodes by the excess (velocities scale as the excess,
@@ -827,7 +832,9 @@ def _candidate(plan: Plan, start: _Start, options: PolishOptions, dyn: _Dynamics
     if w is None:
         return _Outcome(None, f"IPOPT stopped with '{status}' after {iters} iterations from "
                         f"the {start.label}", float("nan"))
-    fine = _Shooting(dyn, options.nodes, FINE_STEPS, bounds.xs, bounds.us)
+    # At least as fine as the solve (a long motion or few nodes take more substeps).
+    m = max(FINE_STEPS, 4 * bounds.substeps)
+    fine = _Shooting(dyn, options.nodes, m, bounds.xs, bounds.us)
     w, left = _refine(fine, w, bounds)
     X, U, T = fine.unpack(w)
     if not left <= REFINE_TOL * 1e3:
@@ -836,7 +843,6 @@ def _candidate(plan: Plan, start: _Start, options: PolishOptions, dyn: _Dynamics
     if not T < T0 * (1.0 - 1e-9):
         return _Outcome(None, f"the solve is no shorter than the exact plan ({T:.4g} s)", T)
     xs, acc = fine.states(w)
-    m = FINE_STEPS
     states = np.concatenate([xs[:, :m].reshape(-1, 2 * r.n), X[-1:]])
     ddq = np.concatenate([acc[:, :m].reshape(-1, r.n), acc[-1:, m]])
     # Where the last interval's integration ends against the goal (rad).

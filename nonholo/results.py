@@ -64,7 +64,8 @@ class Samples:
     """A plan (or a simulation) sampled at times ``t``: angles, rates, accelerations, torques.
 
     Arrays are (m, n) in the model's joint order (rad, rad/s, rad/s², N m); ``phase`` holds
-    :class:`Phase` values (0 Swing A, 1 free rotation, 2 Swing B, 3 at rest after the goal).
+    :class:`Phase` values (0 Swing A, 1 free rotation, 2 Swing B, 3 at rest after the goal, 4 a
+    polished motion).
     """
 
     t: np.ndarray
@@ -130,8 +131,10 @@ class PolishReport:
         accepted: The polished motion replaced the exact plan.
         reason: Why it did not (empty when it did).
         exact_total: The exact plan's duration, s.
-        polished_total: The polished motion's duration, s (NaN when the solver gave none).
-        status: The optimiser's return status (IPOPT's), of the best try.
+        polished_total: The polished motion's duration, s; when refused, the shortest the
+            solves found (NaN when they found none).
+        status: The optimiser's return status (IPOPT's): of the solve that gave the motion,
+            or, when none passed, of the first solve.
         iterations: The optimiser's iterations, all tries.
         wall: Time spent polishing, s (the solves, the re-integration and the check).
         tries: (warm start, duration s or NaN, status) of each solve: from the exact plan,

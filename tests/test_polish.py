@@ -270,3 +270,11 @@ def test_a_polished_motion_through_an_obstacle_is_refused() -> None:
     assert p.kind == "exact" and p.polish is not None and not p.polish.accepted
     assert "ball" in p.polish.reason and "clearance" in p.polish.reason
     assert p.check is not None and p.check.clearance >= 0.01
+
+
+def test_a_map_refuses_the_polish() -> None:
+    """A map's cells are exact plans: polish is not one of its keywords (never dropped)."""
+    spec = nonholo.RobotSpec("planar_2r")
+    with pytest.raises(nonholo.InputError, match="polish"):
+        nonholo.feasibility_map(spec, [0.0, 0.0], {"joint1": np.array([0.5, 1.0]),
+                                                    "joint2": np.array([0.5, 1.0])}, polish=True)

@@ -33,7 +33,7 @@ import numpy as np
 
 from .collision import Clearance, Closest
 from .connection import take
-from .errors import NoPlanError
+from .errors import InputError, NoPlanError
 from .integrate import RK4
 from .model import UnderactuatedRobot
 from .problem import Problem
@@ -120,6 +120,13 @@ def _rk4(robot: UnderactuatedRobot, x: np.ndarray, h: np.ndarray, tau: np.ndarra
         k4 = f(x + h * k3, tau[:, 2 * j + 2])
         x = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
     return x
+
+
+def replay_rate_of(rate: object) -> float:
+    """A user's ``replay_rate`` (Hz) as a float, or :class:`~nonholo.errors.InputError`."""
+    if not (isinstance(rate, (int, float, np.floating)) and np.isfinite(rate) and rate > 0):
+        raise InputError(f"replay_rate must be a positive rate in Hz, got {rate!r}")
+    return float(rate)
 
 
 def verify(plan: Plan, rate: float = REPLAY_RATE) -> Check:

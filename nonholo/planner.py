@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from .check import finished, passes, verified
+from .check import finished, passes, replay_rate_of, verified
 from .collision import CLEARANCE, Clearance, Scene, no_clear_posture, world_for
 from .check import verify as check_plan
 from .constants import DEFAULT_STEPS, PAPER_MAX_ACC
@@ -141,9 +141,7 @@ def plan(
         NoPlanError: no posture meets the sign condition within the constraints (the
         collision pairs that ruled them out named), or no plan passes its check.
     """
-    if not (isinstance(replay_rate, (int, float, np.floating)) and np.isfinite(replay_rate)
-            and replay_rate > 0):
-        raise InputError(f"replay_rate must be a positive rate in Hz, got {replay_rate!r}")
+    replay_rate = replay_rate_of(replay_rate)
     options = search_options if search_options is not None else SearchOptions()
     if not isinstance(options, SearchOptions):
         raise InputError(f"search_options must be a nonholo.SearchOptions, got {options!r}")

@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from .check import keeps_clearance, limit_excess, passes, verify
+from .check import keeps_clearance, limit_excess, passes, replay_rate_of, verify
 from .collision import Clearance
 from .constants import TWO_PI
 from .constraints import (
@@ -144,12 +144,16 @@ class _Dynamics:
                 ) -> tuple[np.ndarray, np.ndarray]:
         """(B,) θ̈_p and (B, 2n + na) its derivative by [θ, θ̇, θ̈_a], for (B, n), (B, n),
         (B, na) states and active accelerations."""
+        app, J, _, _ = self._passive(q, v, u)
+        return app, J
+
+    def _passive(self, q: np.ndarray, v: np.ndarray, u: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`passive`, with the configurations (nq, B) and the accelerations (B, n)."""
         r, n, p, a = self.robot, self.n, self.p, self.a
         app = r.passive_acceleration(q, v, u)
         Q = r.configuration(q)
-        acc = np.zeros((q.shape[0], n))
-        acc[:, a] = u
-        acc[:, p] = app
+        acc = r.join(u, app)
         J = np.empty((q.shape[0], 2 * n + a.size))
         for b in range(q.shape[0]):
             dq, dv, M = self._derivatives(self.model0, self.data0, Q[:, b], v[b], acc[b])
@@ -158,18 +162,14 @@ class _Dynamics:
             J[b, n:2 * n] = dv[p] * s
             # data.M holds the upper triangle: the row of p read on the right side.
             J[b, 2 * n:] = np.where(a > p, M[p, a], M[a, p]) * s
-        return app, J
+        return app, J, Q, acc
 
     def torques(self, q: np.ndarray, v: np.ndarray, u: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray]:
         """(B, na) active torques (with the model's gravity) of the motion whose passive
         acceleration follows Eq. 4, and (B, na, 2n + na) their derivative by [θ, θ̇, θ̈_a]."""
         n, p, a = self.n, self.p, self.a
-        app, Jp = self.passive(q, v, u)
-        Q = self.robot.configuration(q)
-        acc = np.zeros((q.shape[0], n))
-        acc[:, a] = u
-        acc[:, p] = app
+        _, Jp, Q, acc = self._passive(q, v, u)
         tau = np.empty((q.shape[0], a.size))
         J = np.empty((q.shape[0], a.size, 2 * n + a.size))
         for b in range(q.shape[0]):
@@ -218,13 +218,15 @@ class _Shooting:
         U = w[self.iu:self.nw - 1].reshape(N + 1, na) * self.us
         return X, U, float(w[-1])
 
+    def _rate(self, y: np.ndarray, u: np.ndarray, app: np.ndarray) -> np.ndarray:
+        """d[θ, θ̇]/dt (B, 2n) of states ``y`` under active accelerations ``u`` and passive
+        ``app``."""
+        return np.concatenate([y[:, self.n:], self.dyn.robot.join(u, app)], axis=1)
+
     def _f(self, y: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n, a, p = self.n, self.dyn.a, self.dyn.p
         app, J = self.dyn.passive(y[:, :n], y[:, n:], u)
-        dy = np.empty_like(y)
-        dy[:, :n] = y[:, n:]
-        dy[:, n + a] = u
-        dy[:, n + p] = app
+        dy = self._rate(y, u, app)
         F = np.zeros((y.shape[0], self.nx, self.nx + self.na))
         F[:, np.arange(n), n + np.arange(n)] = 1.0
         F[:, n + a, self.nx + np.arange(self.na)] = 1.0
@@ -279,24 +281,17 @@ class _Shooting:
         self._key, self._g, self._J = key, g, vals[self.perm]
         return g, self._J
 
-
     def states(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Each interval integrated from its node (no sensitivities): the states (N, M + 1,
         2n) at its RK4 steps and the accelerations there (N, M + 1, n)."""
         N, M, n = self.N, self.M, self.n
-        a, p = self.dyn.a, self.dyn.p
         X, U, T = self.unpack(w)
         u0, u1 = U[:-1], U[1:]
         h = T / (N * M)
 
         def f(y: np.ndarray, frac: float) -> np.ndarray:
             u = (1.0 - frac) * u0 + frac * u1
-            app = self.dyn.robot.passive_acceleration(y[:, :n], y[:, n:], u)
-            dy = np.empty_like(y)
-            dy[:, :n] = y[:, n:]
-            dy[:, n + a] = u
-            dy[:, n + p] = app
-            return dy
+            return self._rate(y, u, self.dyn.robot.passive_acceleration(y[:, :n], y[:, n:], u))
 
         xs = np.empty((N, M + 1, self.nx))
         acc = np.empty((N, M + 1, n))
@@ -381,13 +376,11 @@ def _callbacks(sh: _Shooting, dyn: _Dynamics, torque_rows: bool) -> tuple[Any, A
     N, n, nx, na = sh.N, sh.n, sh.nx, sh.na
     # Torque j at node k reads X_k and U_k.
     rows = np.repeat(np.arange((N + 1) * na), nx + na)
-    k = rows // na
     cols = np.concatenate([np.concatenate([kk * nx + np.arange(nx), sh.iu + kk * na
                                            + np.arange(na)]) for kk in range(N + 1)
                            for _ in range(na)])
     perm = np.lexsort((rows, cols))
     tsp = ca.Sparsity.triplet((N + 1) * na, sh.nw, rows.tolist(), cols.tolist())
-    del k
     cache: dict[str, Any] = {}
 
     def both(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -474,8 +467,8 @@ class PolishedPlan(Plan):
 # ----------------------------------------------------------------------- the solve
 
 def _warm_start(plan: Plan, N: int, shift: int, line: bool, xs: np.ndarray, us: np.ndarray
-                ) -> tuple[np.ndarray, float]:
-    """A first guess at the nodes (scaled) and the exact plan's duration T0: the exact plan
+                ) -> np.ndarray:
+    """A first guess at the nodes (scaled), over the exact plan's duration T0: the exact plan
     itself, or (``line``) every joint on a straight line from the start to the goal with
     the passive goal shifted by ``shift`` turns, on the cycloid's time law over T0 (not
     dynamically consistent: IPOPT repairs it)."""
@@ -496,7 +489,7 @@ def _warm_start(plan: Plan, N: int, shift: int, line: bool, xs: np.ndarray, us: 
         q, dq, ddq = smp.q, smp.dq, smp.ddq
     U = np.clip(ddq[:, r.a] / us, -1.0, 1.0)
     X = np.concatenate([q, dq], axis=1) / xs
-    return np.concatenate([X.ravel(), U.ravel(), [T0]]), T0
+    return np.concatenate([X.ravel(), U.ravel(), [T0]])
 
 
 @dataclass
@@ -520,25 +513,25 @@ def _solve(plan: Plan, start: _Start, options: PolishOptions, dyn: _Dynamics,
     import casadi as ca
 
     shift = start.shift
-
     r, cons = plan.robot, plan.constraints
     n, na, N = r.n, r.a.size, options.nodes
     acc = np.broadcast_to(cons.acceleration, (na,)).astype(float)
     vel = np.broadcast_to(cons.velocity, (n,)).astype(float)
     tq = np.broadcast_to(cons.torque, (na,)).astype(float)
     jerk = np.broadcast_to(cons.jerk, (na,)).astype(float)
-    lower = np.broadcast_to(cons.lower, (n,)).astype(float).copy()
-    upper = np.broadcast_to(cons.upper, (n,)).astype(float).copy()
+    lower = np.broadcast_to(cons.lower, (n,)).astype(float)
+    upper = np.broadcast_to(cons.upper, (n,)).astype(float)
     xs = np.concatenate([np.ones(n), np.full(n, RATE_SCALE)])
     us = acc.copy()
+    jerk_step = np.where(np.isfinite(jerk), jerk / us / N, np.inf)  # |ΔU| / T, scaled
     substeps = options.substeps or max(1, int(np.ceil(plan.durations.total
                                                       / (N * SOLVE_STEP) - 1e-9)))
     sh = _Shooting(dyn, N, substeps, xs, us)
     shoot, torque = _callbacks(sh, dyn, bool(np.isfinite(tq).any()))
     w = ca.MX.sym("w", sh.nw)
-    w0, T0 = _warm_start(plan, N, shift, start.line, xs, us)
-    if w_start is not None:
-        w0 = w_start.w.copy()
+    T0 = plan.durations.total
+    w0 = (_warm_start(plan, N, shift, start.line, xs, us) if w_start is None
+          else w_start.w.copy())
     Us = ca.reshape(w[sh.iu:sh.nw - 1], na, N + 1)  # column k: node k (row-major U)
     T = w[-1]
     dU = Us[:, 1:] - Us[:, :-1]
@@ -546,8 +539,7 @@ def _solve(plan: Plan, start: _Start, options: PolishOptions, dyn: _Dynamics,
     g, lbg, ubg = [shoot(w)], [np.zeros(sh.ng)], [np.zeros(sh.ng)]
     for j in np.flatnonzero(np.isfinite(jerk)):
         # |U_k+1 − U_k| ≤ jerk · T / N (the jerk of a linear piece, rad/s³).
-        step = jerk[j] / us[j] / N
-        g += [dU[j, :].T - step * T, dU[j, :].T + step * T]
+        g += [dU[j, :].T - jerk_step[j] * T, dU[j, :].T + jerk_step[j] * T]
         lbg += [np.full(N, -np.inf), np.zeros(N)]
         ubg += [np.zeros(N), np.full(N, np.inf)]
     if torque is not None:
@@ -586,7 +578,7 @@ def _solve(plan: Plan, start: _Start, options: PolishOptions, dyn: _Dynamics,
     stats = solver.stats()
     status = str(stats.get("return_status", "unknown"))
     iters = int(stats.get("iter_count", 0))
-    bounds = _Bounds(xs, us, np.where(np.isfinite(jerk), jerk / us / N, np.inf), substeps)
+    bounds = _Bounds(xs, us, jerk_step, substeps)
     if not stats.get("success", False):
         return None, bounds, status, iters
     return (_Solution(np.array(sol["x"]).ravel(), np.array(sol["lam_x"]).ravel(),
@@ -678,8 +670,7 @@ def _jerk_excess(plan: Plan) -> str:
     if not np.isfinite(jerk).any():
         return ""
     t = np.asarray(plan.breaks())
-    ddq = plan.sample(t).ddq[:, r.a]
-    ddq[-1] = plan.sample(t[-1] - 1e-9 * (t[-1] - t[-2])).ddq[0, r.a]  # U_N, not the rest
+    ddq = plan.sample(t).ddq[:, r.a]  # at T too: the motion's end (U_N), not the rest
     slope = np.abs(np.diff(ddq, axis=0)) / np.diff(t)[:, None]
     bad = np.flatnonzero((slope > jerk * (1.0 + 1e-6)).any(axis=0))
     return r.joint_names[int(r.a[bad[0]])] if bad.size else ""
@@ -721,9 +712,7 @@ def polish_plan(plan: Plan, options: PolishOptions | None = None, replay_rate: f
     """
     require_casadi()
     options = options if options is not None else PolishOptions()
-    if not (isinstance(replay_rate, (int, float, np.floating)) and np.isfinite(replay_rate)
-            and replay_rate > 0):
-        raise InputError(f"replay_rate must be a positive rate in Hz, got {replay_rate!r}")
+    replay_rate = replay_rate_of(replay_rate)
     if not isinstance(options, PolishOptions):
         raise InputError(f"polish options must be a nonholo.PolishOptions, got {options!r}")
     if plan.kind != "exact":

@@ -1,12 +1,16 @@
 """The polish (``plan(..., polish=True)``, ``--polish``) against the exact plans it starts from.
 
 For every case, side by side in one run: the cycloid plan (the paper's), the
-``--optimize-profiles`` plan, and that plan polished (IPOPT through CasADi) from the exact
-plan alone (the default) and, with ``--variants``, also from the straight-line variants
-(``PolishOptions(variants=True)``); the polish's wall time beside the exact plan's planning
+``--optimize-profiles`` plan, and that plan polished (IPOPT through CasADi) as
+``plan(..., polish=True)`` does it (the default: from the exact plan and, for one active joint,
+from its search's best plans on the other sides of the start and goal), from the exact plan
+alone (``PolishOptions(postures=0)``, the *alone* column) and, with ``--variants``, also from
+the straight-line variants (``PolishOptions(variants=True)``); the time the polish adds to
+planning (the same request planned with and without it) beside the exact plan's planning
 time, and where each polished motion lands in two independent checks: the plan's own check
 (multiple shooting by Pinocchio's ABA, its first-order replay) and one tight DOP853 simulation
-of its torques from the start (:func:`nonholo.check.reference`).
+of its torques from the start (:func:`nonholo.check.reference`). One polish runs first,
+unreported (the first in a process imports SciPy's sparse solvers, about 0.4 s).
 
 Cases: the paper's example; the other goals of issue 17's table; the Fig. 4 grid (θ_a from 0.3
 to 3.0 rad, θ_p from −2.8 to 2.8 rad, 8 × 7 goals, start (0, 0)); planar_3r on 10 random goals;
@@ -27,7 +31,7 @@ import numpy as np
 
 import nonholo
 from nonholo.check import reference
-from nonholo.polish import PolishOptions, polish_plan
+from nonholo.polish import PolishOptions
 
 #: The goals of the issue's own table (the benchmark reports them apart from the grid).
 LISTED = [(0.524, 1.571), (1.0, -2.0), (2.5, 3.0), (0.3, 0.2), (1.8, -0.7)]
@@ -49,13 +53,18 @@ class Row:
     optimised: float
     plan_wall: float  # the optimised exact plan's planning time, s
     default: Polished
+    alone: Polished  # from the exact plan alone (postures=0)
     variants: Polished | None
 
 
-def _polish(opt: nonholo.Plan, options: PolishOptions) -> Polished:
+def _polish(robot: nonholo.UnderactuatedRobot, start: list[float], goal: tuple[float, ...],
+            kw: dict, options: PolishOptions, plan_wall: float) -> Polished:
+    """The optimised plan with ``options``' polish, as ``plan(..., polish=options)`` gives
+    it; its wall time is what the polish adds to that plan's planning time (``plan_wall``,
+    the same request without the polish, measured just before)."""
     t0 = time.perf_counter()
-    pol = polish_plan(opt, options)
-    wall = time.perf_counter() - t0
+    pol = nonholo.plan(robot, start, list(goal), optimize_profiles=True, polish=options, **kw)
+    wall = time.perf_counter() - t0 - plan_wall
     if pol.kind != "polished":
         return Polished(np.nan, wall, np.nan, pol.polish.reason if pol.polish else "?")
     assert pol.check is not None
@@ -70,9 +79,13 @@ def _case(group: str, robot: nonholo.UnderactuatedRobot, start: list[float],
     t0 = time.perf_counter()
     opt = nonholo.plan(robot, start, list(goal), optimize_profiles=True, **kw)
     plan_wall = time.perf_counter() - t0
+
+    def polished(options: PolishOptions) -> Polished:
+        return _polish(robot, start, goal, kw, options, plan_wall)
+
     return Row(group, goal, cyc.durations.total, opt.durations.total, plan_wall,
-               _polish(opt, PolishOptions()),
-               _polish(opt, PolishOptions(variants=True)) if variants else None)
+               polished(PolishOptions()), polished(PolishOptions(postures=0)),
+               polished(PolishOptions(variants=True)) if variants else None)
 
 
 def _fmt_goal(g: tuple[float, ...]) -> str:
@@ -86,12 +99,13 @@ def _short(p: Polished, row: Row) -> float:
 def _print_rows(rows: list[Row]) -> None:
     print(f"{'group':<22}{'goal':<42}{'cycloid s':>10}{'optimised s':>12}{'polished s':>11}"
           f"{'vs opt.':>9}{'polish s':>9}{'landing rad':>12}"
+          f"{'alone s':>11}{'vs opt.':>9}{'polish s':>9}{'landing rad':>12}"
           + (f"{'variants s':>11}{'vs opt.':>9}{'polish s':>9}{'landing rad':>12}"
              if rows[0].variants else ""))
     for r in rows:
         line = (f"{r.group:<22}{_fmt_goal(r.goal):<42}{r.cycloid:>10.4f}{r.optimised:>12.4f}")
         notes = []
-        for p in (r.default, r.variants):
+        for p in (r.default, r.alone, r.variants):
             if p is None:
                 continue
             line += (f"{p.total:>11.4f}{_short(p, r):>8.1f}%{p.wall:>9.2f}{p.landing:>12.1e}")
@@ -107,7 +121,7 @@ def _summary(rows: list[Row]) -> None:
           f"{'plan s med':>11}{'ratio':>7}{'worst landing rad':>19}")
     for group in dict.fromkeys(r.group for r in rows):
         rs = [r for r in rows if r.group == group]
-        for name in ("default", "variants"):
+        for name in ("default", "alone", "variants"):
             ps = [(getattr(r, name), r) for r in rs]
             if ps[0][0] is None:
                 continue
@@ -136,6 +150,9 @@ def main() -> None:
     args = ap.parse_args()
     v = args.variants
     arm = nonholo.load("planar_2r")
+    # One polish first, not reported: the first one in a process imports SciPy's sparse
+    # solvers and builds CasADi's plugins (about 0.4 s).
+    nonholo.plan(arm, [0.0, 0.0], [1.0, 1.0], optimize_profiles=True, polish=True)
     rows: list[Row] = []
     began = time.perf_counter()
     rows.append(_case("paper example", arm, [0.0, 0.0], nonholo.PAPER_GOAL, v))

@@ -150,6 +150,10 @@ def _plan_args(p: argparse.ArgumentParser) -> None:
                         "'nonholo[polish]'); kept only if it passes the check and is shorter")
     p.add_argument("--polish-nodes", type=int, default=None, metavar="N",
                    help="node intervals of the polish (default 50)")
+    p.add_argument("--polish-postures", type=int, default=None, metavar="K",
+                   help="also polish from K other exact plans (default 0), with the "
+                        "intermediate posture on the other sides of the start and goal: "
+                        "often much shorter, a search and a solve more each")
     p.add_argument("--polish-variants", action="store_true",
                    help="also polish from straight lines to the goal and to its turn-shifted "
                         "copies (the passive goal +-2 pi): up to four solves instead of one")
@@ -565,11 +569,12 @@ def _load_and_plan(args: argparse.Namespace, *, verify: bool) -> tuple[Plan, flo
 
 
 def _polish_args(args: argparse.Namespace) -> Any:
-    """``plan``'s polish of --polish, --polish-nodes and --polish-variants."""
+    """``plan``'s polish of --polish, --polish-nodes, --polish-postures, --polish-variants."""
     from .polish import PolishOptions
 
     if not args.polish:
         used = [f for f, v in (("--polish-nodes", args.polish_nodes is not None),
+                               ("--polish-postures", args.polish_postures is not None),
                                ("--polish-variants", args.polish_variants)) if v]
         if used:
             raise InputError(f"{' and '.join(used)} tune the polish: add --polish")
@@ -577,6 +582,8 @@ def _polish_args(args: argparse.Namespace) -> Any:
     kw: dict[str, Any] = {}
     if args.polish_nodes is not None:
         kw["nodes"] = args.polish_nodes
+    if args.polish_postures is not None:
+        kw["postures"] = args.polish_postures
     if args.polish_variants:
         kw["variants"] = True
     return PolishOptions(**kw)

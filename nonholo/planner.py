@@ -202,15 +202,19 @@ def plan(
                             float(replay_rate))
     problem = problem_with(profiles)
     cycloid = problem_with((CYCLOID, CYCLOID)) if family is not None else None
+    # The polish's posture seeds come from this search (the best of each side, one joint).
+    sides = polish_options is not None and polish_options.seeds_for(robot) > 0
     with _collisions_named(cons):
         found = (robust_search(problem, options, uncertainty, _variants(family))
-                 if uncertainty is not None else search(problem, options, family, cycloid))
+                 if uncertainty is not None else
+                 search(problem, options, family, cycloid, alternatives=sides))
     result = _built(problem, found)
     if result.durations.total > SLOW:
         log.warning("the plan takes %.4g s: %s", result.durations.total, slow_reason(result))
     result = verified(result, problem, found, float(replay_rate)) if verify else result
     if polish_options is not None:
-        result = polish_plan(result, polish_options, float(replay_rate))
+        result = polish_plan(result, polish_options, float(replay_rate),
+                             (problem, found) if found.alternatives else None)
     return result
 
 

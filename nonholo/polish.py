@@ -2,9 +2,10 @@
 
 The two swings of Sec. 3 are exact but not time-optimal; an optimal control solver is
 time-optimal but only from a good guess. :func:`polish_plan` starts the solver from the
-exact plan (and, with ``variants``, from straight lines to the goal and to its turn-shifted
-copies, the passive goal ± 2π): a minimum-time problem on the loaded URDF's dynamics
-(Pinocchio: nothing written by hand for an arm), rest to rest,
+exact plan (with ``postures``, also from the exact plans whose intermediate posture lies on
+the other sides of the start and goal; with ``variants``, from straight lines to the goal
+and to its turn-shifted copies, the passive goal ± 2π): a minimum-time problem on the loaded
+URDF's dynamics (Pinocchio: nothing written by hand for an arm), rest to rest,
 
     min T   s.t.   θ̈_a(t) piecewise linear between N + 1 nodes (the controls U_k, rad/s²),
                    θ̈_p = −(m_pa θ̈_a + b_p) / m_pp (Eq. 4: the passive joint's torque zero),
@@ -44,14 +45,20 @@ from .collision import Clearance
 from .constants import TWO_PI
 from .constraints import (
     AccelerationLimit,
+    Constraint,
+    ConstraintSet,
     JerkLimit,
     PositionLimit,
     TorqueLimit,
     VelocityLimit,
 )
-from .errors import InputError
+from .errors import InputError, NoPlanError
+from .integrate import PassivePath
 from .model import UnderactuatedRobot
-from .results import Durations, Phase, Plan, PolishReport, Samples
+from .profiles import CYCLOID, Cycloid, Profile
+from .problem import Problem, SwingACache
+from .results import Durations, Phase, Plan, PolishReport, Samples, build_plan
+from .search import Found
 
 log = logging.getLogger(__name__)
 
@@ -73,6 +80,9 @@ RETRY_SMOOTHING = 10.0
 SOLVE_STEP = 0.04
 #: Scales of the solver's variables: rates (rad/s) and accelerations by their limits.
 RATE_SCALE = 10.0
+#: The controls' bound, scaled: a hair inside the acceleration limit, for the sampled motion
+#: (a quintic Hermite of the re-integrated one) passes a bound it rides by ~1e-8.
+U_MAX = 1.0 - 1e-6
 
 
 @dataclass(frozen=True)
@@ -84,6 +94,15 @@ class PolishOptions:
         substeps: RK4 steps per interval in the solve; default (None) as many as keep a step
             within :data:`SOLVE_STEP` over the exact plan's duration.
         max_iter: IPOPT's iteration cap, per solve.
+        postures: Besides the exact plan, start from up to this many other exact plans: the
+            search's best plan with its intermediate posture θ_am on another side of the start
+            and the goal (below both, between them, above both) along the active joint that
+            moves most (then the next). A locally optimal motion keeps the shape of its warm
+            start, so another side often polishes into a shorter motion. Plans over
+            :data:`SEED_LENGTH` times the exact plan's duration are left out. Each costs a
+            solve; for one active joint the sides come from the plan's own search, for
+            several each side is searched. None (the default): 2 for one active joint, 0 for
+            several (their searches cost seconds).
         variants: Besides the exact plan, start from straight lines (every joint, on the
             cycloid's time law) to the goal and, for a passive joint without position limits,
             to its turn-shifted copies (the passive goal ± 2π): up to four warm starts instead
@@ -96,6 +115,7 @@ class PolishOptions:
     nodes: int = 50
     substeps: int | None = None
     max_iter: int = 200
+    postures: int | None = None
     variants: bool = False
     tol: float = 1e-6
     max_wall: float = 20.0
@@ -113,6 +133,8 @@ class PolishOptions:
             raise InputError(f"polish nodes must be an integer >= 4, got {self.nodes!r}")
         if self.substeps is not None and not whole(self.substeps, 1):
             raise InputError(f"polish substeps must be an integer >= 1, got {self.substeps!r}")
+        if self.postures is not None and not whole(self.postures, 0):
+            raise InputError(f"polish postures must be an integer >= 0, got {self.postures!r}")
         if not whole(self.max_iter, 1):
             raise InputError(f"polish max_iter must be an integer >= 1, got {self.max_iter!r}")
         if not isinstance(self.variants, bool):
@@ -120,6 +142,13 @@ class PolishOptions:
         if not (positive(self.tol) and positive(self.max_wall)):
             raise InputError(f"polish tol and max_wall must be positive numbers, got "
                              f"{self.tol!r} and {self.max_wall!r}")
+
+
+    def seeds_for(self, robot: UnderactuatedRobot) -> int:
+        """The posture seeds tried on ``robot`` (see ``postures``)."""
+        if self.postures is not None:
+            return int(self.postures)
+        return 2 if robot.a.size == 1 else 0
 
 
 # ------------------------------------------------------------------------ the dynamics
@@ -150,18 +179,21 @@ class _Dynamics:
     def _passive(self, q: np.ndarray, v: np.ndarray, u: np.ndarray
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`passive`, with the configurations (nq, B) and the accelerations (B, n)."""
-        r, n, p, a = self.robot, self.n, self.p, self.a
+        r, p, a = self.robot, self.p, self.a
         app = r.passive_acceleration(q, v, u)
         Q = r.configuration(q)
         acc = r.join(u, app)
-        J = np.empty((q.shape[0], 2 * n + a.size))
-        for b in range(q.shape[0]):
+        B, n = q.shape[0], self.n
+        # Pinocchio returns views of its data's buffers: copied out at once.
+        J = np.empty((B, 2 * n + a.size))
+        row, col = np.empty((B, n)), np.empty((B, n))
+        for b in range(B):
             dq, dv, M = self._derivatives(self.model0, self.data0, Q[:, b], v[b], acc[b])
-            s = -1.0 / M[p, p]
-            J[b, :n] = dq[p] * s
-            J[b, n:2 * n] = dv[p] * s
-            # data.M holds the upper triangle: the row of p read on the right side.
-            J[b, 2 * n:] = np.where(a > p, M[p, a], M[a, p]) * s
+            J[b, :n], J[b, n:2 * n] = dq[p], dv[p]
+            # data.M holds the upper triangle: M[p, j] is row p for j >= p, column p below.
+            row[b], col[b] = M[p], M[:, p]
+        J[:, 2 * n:] = np.where(a > p, row[:, a], col[:, a])
+        J *= (-1.0 / row[:, p])[:, None]
         return app, J, Q, acc
 
     def torques(self, q: np.ndarray, v: np.ndarray, u: np.ndarray
@@ -170,16 +202,16 @@ class _Dynamics:
         acceleration follows Eq. 4, and (B, na, 2n + na) their derivative by [θ, θ̇, θ̈_a]."""
         n, p, a = self.n, self.p, self.a
         _, Jp, Q, acc = self._passive(q, v, u)
-        tau = np.empty((q.shape[0], a.size))
-        J = np.empty((q.shape[0], a.size, 2 * n + a.size))
-        for b in range(q.shape[0]):
-            dq, dv, M = self._derivatives(self.model, self.data, Q[:, b], v[b], acc[b])
-            M = np.triu(M) + np.triu(M, 1).T
-            tau[b] = self.data.tau[a]
-            col = M[a, p][:, None]  # through θ̈_p
-            J[b, :, :n] = dq[a] + col * Jp[b, :n]
-            J[b, :, n:2 * n] = dv[a] + col * Jp[b, n:2 * n]
-            J[b, :, 2 * n:] = M[np.ix_(a, a)] + col * Jp[b, 2 * n:]
+        B = q.shape[0]
+        tau, dq, dv = np.empty((B, a.size)), np.empty((B, a.size, n)), np.empty((B, a.size, n))
+        M = np.empty((B, n, n))
+        for b in range(B):
+            dq_b, dv_b, M[b] = self._derivatives(self.model, self.data, Q[:, b], v[b], acc[b])
+            tau[b], dq[b], dv[b] = self.data.tau[a], dq_b[a], dv_b[a]
+        M = np.triu(M) + np.transpose(np.triu(M, 1), (0, 2, 1))  # (B, n, n), symmetric
+        c = M[:, a, p][:, :, None]  # through θ̈_p
+        J = np.concatenate([dq + c * Jp[:, None, :n], dv + c * Jp[:, None, n:2 * n],
+                            M[:, a][:, :, a] + c * Jp[:, None, 2 * n:]], axis=2)
         return tau, J
 
 
@@ -466,26 +498,28 @@ class PolishedPlan(Plan):
 
 # ----------------------------------------------------------------------- the solve
 
-def _warm_start(plan: Plan, N: int, shift: int, line: bool, xs: np.ndarray, us: np.ndarray
+def _warm_start(plan: Plan, start: _Start, N: int, xs: np.ndarray, us: np.ndarray
                 ) -> np.ndarray:
-    """A first guess at the nodes (scaled), over the exact plan's duration T0: the exact plan
-    itself, or (``line``) every joint on a straight line from the start to the goal with
-    the passive goal shifted by ``shift`` turns, on the cycloid's time law over T0 (not
-    dynamically consistent: IPOPT repairs it)."""
+    """A first guess at the nodes (scaled): the exact plan itself, another exact plan (a
+    posture seed, over its own duration), or (``start.line``) every joint on a straight line
+    from the start to the goal with the passive goal shifted by ``start.shift`` turns, on the
+    cycloid's time law over the exact plan's duration (not dynamically consistent: IPOPT
+    repairs it)."""
     r = plan.robot
-    T0 = plan.durations.total
+    src = start.seed if start.seed is not None else plan
+    T0 = src.durations.total
     tk = np.linspace(0.0, T0, N + 1)
-    if line:
+    if start.line:
         u = tk / T0
         s = u - np.sin(TWO_PI * u) / TWO_PI
         ds = (1.0 - np.cos(TWO_PI * u)) / T0
         dds = TWO_PI * np.sin(TWO_PI * u) / T0**2
         goal = plan.goal_unwrapped.copy()
-        goal[r.p] += TWO_PI * shift
+        goal[r.p] += TWO_PI * start.shift
         d = goal - plan.start
         q, dq, ddq = plan.start + np.outer(s, d), np.outer(ds, d), np.outer(dds, d)
     else:
-        smp = plan.sample(tk)
+        smp = src.sample(tk)
         q, dq, ddq = smp.q, smp.dq, smp.ddq
     U = np.clip(ddq[:, r.a] / us, -1.0, 1.0)
     X = np.concatenate([q, dq], axis=1) / xs
@@ -524,14 +558,16 @@ def _solve(plan: Plan, start: _Start, options: PolishOptions, dyn: _Dynamics,
     xs = np.concatenate([np.ones(n), np.full(n, RATE_SCALE)])
     us = acc.copy()
     jerk_step = np.where(np.isfinite(jerk), jerk / us / N, np.inf)  # |ΔU| / T, scaled
-    substeps = options.substeps or max(1, int(np.ceil(plan.durations.total
-                                                      / (N * SOLVE_STEP) - 1e-9)))
+    longest = max(plan.durations.total, start.seed.durations.total if start.seed else 0.0)
+    substeps = options.substeps or max(1, int(np.ceil(longest / (N * SOLVE_STEP) - 1e-9)))
     sh = _Shooting(dyn, N, substeps, xs, us)
     shoot, torque = _callbacks(sh, dyn, bool(np.isfinite(tq).any()))
     w = ca.MX.sym("w", sh.nw)
     T0 = plan.durations.total
-    w0 = (_warm_start(plan, N, shift, start.line, xs, us) if w_start is None
-          else w_start.w.copy())
+    # A posture seed may be longer than the exact plan: T is capped at the seed's duration
+    # (a motion longer than the exact plan is refused afterwards).
+    cap = start.seed.durations.total if start.seed is not None else T0
+    w0 = (_warm_start(plan, start, N, xs, us) if w_start is None else w_start.w.copy())
     Us = ca.reshape(w[sh.iu:sh.nw - 1], na, N + 1)  # column k: node k (row-major U)
     T = w[-1]
     dU = Us[:, 1:] - Us[:, :-1]
@@ -554,18 +590,19 @@ def _solve(plan: Plan, start: _Start, options: PolishOptions, dyn: _Dynamics,
     lbx[0] = ubx[0] = np.concatenate([plan.start, plan.start_velocity]) / xs
     lbx[-1] = ubx[-1] = np.concatenate([goal, np.zeros(n)]) / xs
     w0[:sh.iu] = np.clip(w0[:sh.iu], lbx.ravel(), ubx.ravel())
-    lbu, ubu = -np.ones((N + 1, na)), np.ones((N + 1, na))
+    lbu, ubu = np.full((N + 1, na), -U_MAX), np.full((N + 1, na), U_MAX)
     # Under a jerk limit the motion starts and ends with zero acceleration (rest to rest).
-    lbu[[0, -1]] = np.where(np.isfinite(jerk), 0.0, -1.0)
-    ubu[[0, -1]] = np.where(np.isfinite(jerk), 0.0, 1.0)
+    lbu[[0, -1]] = np.where(np.isfinite(jerk), 0.0, -U_MAX)
+    ubu[[0, -1]] = np.where(np.isfinite(jerk), 0.0, U_MAX)
     w0[sh.iu:sh.nw - 1] = np.clip(w0[sh.iu:sh.nw - 1], lbu.ravel(), ubu.ravel())
-    lbw = np.concatenate([lbx.ravel(), lbu.ravel(), [0.2 * T0]])
-    ubw = np.concatenate([ubx.ravel(), ubu.ravel(), [T0]])
+    lbw = np.concatenate([lbx.ravel(), lbu.ravel(), [0.2 * min(T0, cap)]])
+    ubw = np.concatenate([ubx.ravel(), ubu.ravel(), [cap]])
     ipopt = {
         "hessian_approximation": "limited-memory", "limited_memory_max_history": 6,
         "tol": options.tol, "constr_viol_tol": 1e-10, "acceptable_tol": 1e-6,
         "acceptable_constr_viol_tol": 1e-9, "acceptable_iter": 5,
-        "max_iter": options.max_iter, "max_wall_time": options.max_wall, "print_level": 0,
+        "max_iter": options.max_iter if start.seed is None else min(options.max_iter, SEED_ITER),
+        "max_wall_time": options.max_wall, "print_level": 0,
         "mu_strategy": "adaptive", "nlp_scaling_method": "gradient-based",
         "bound_push": 1e-6, "bound_frac": 1e-6, "mu_init": 1e-3 if w_start is None else 1e-5,
         "warm_start_init_point": "yes", "sb": "yes",
@@ -622,7 +659,7 @@ def _refine(sh: _Shooting, w: np.ndarray, bounds: _Bounds) -> tuple[np.ndarray, 
         U = w[sh.iu:sh.nw - 1].reshape(N + 1, na)
         r_, c_, v_ = [], [], []
         row = 0
-        held = np.abs(U) >= 1.0 - 1e-7
+        held = np.abs(U) >= U_MAX - 1e-7
         held[[0, -1]] |= np.isfinite(bounds.jerk_step)[None, :]  # at rest under a jerk limit
         for k, j in zip(*np.nonzero(held)):
             r_.append(row)
@@ -656,7 +693,7 @@ def _refine(sh: _Shooting, w: np.ndarray, bounds: _Bounds) -> tuple[np.ndarray, 
         if not np.all(np.isfinite(y)):
             break  # the touched bounds leave too little to close the defects
         w[cols_free] -= K.T @ y
-        np.clip(w[sh.iu:sh.nw - 1], -1.0, 1.0, out=w[sh.iu:sh.nw - 1])
+        np.clip(w[sh.iu:sh.nw - 1], -U_MAX, U_MAX, out=w[sh.iu:sh.nw - 1])
     else:
         worst = float(np.abs(sh.evaluate(w)[0]).max())
     return w, worst
@@ -698,13 +735,15 @@ def require_casadi() -> None:
                          "(the PyPI wheel has it)")
 
 
-def polish_plan(plan: Plan, options: PolishOptions | None = None, replay_rate: float = 1000.0
-           ) -> Plan:
+def polish_plan(plan: Plan, options: PolishOptions | None = None, replay_rate: float = 1000.0,
+                searched: tuple[Problem, Found] | None = None) -> Plan:
     """The exact ``plan`` polished into a near-time-optimal motion (see the module): a
     :class:`PolishedPlan` when the solve succeeds and its motion passes the independent
     check, holds its limits, lands within :data:`LANDING_TOL` and is shorter; otherwise
     ``plan`` itself. Either way with its :class:`~nonholo.results.PolishReport` in
-    ``.polish`` (the reason when the exact plan stands).
+    ``.polish`` (the reason when the exact plan stands). ``searched``: the plan's problem
+    and its search's answer with ``alternatives`` (what :func:`~nonholo.planner.plan` passes),
+    whose sides' bests are the posture seeds; searched again when not given.
 
     Raises:
         InputError: CasADi is not installed (``pip install nonholo[polish]``), the plan
@@ -735,7 +774,8 @@ def polish_plan(plan: Plan, options: PolishOptions | None = None, replay_rate: f
         return dataclasses.replace(plan, polish=PolishReport(
             False, reason, T0, float("nan"), "", 0, time.perf_counter() - began))
     dyn = _Dynamics(r)
-    starts = [_Start("exact plan", 0, False)]
+    starts = [_Start("exact plan", 0, False)] + _posture_seeds(
+        plan, options.seeds_for(r), *(searched if searched is not None else (None, None)))
     if options.variants:
         starts += [_Start(f"straight line{label}", d, True)
                    for d, label in ((0, ""), (-1, " -2π"), (1, " +2π")) if d == 0 or plan.wraps]
@@ -803,12 +843,116 @@ class _Outcome:
 
 @dataclass(frozen=True)
 class _Start:
-    """A warm start: its name, the shift of the passive goal (turns), a straight line or the
-    exact plan."""
+    """A warm start: its name, the shift of the passive goal (turns), a straight line or an
+    exact plan: the plan polished, or another (``seed``, see :func:`_posture_seeds`)."""
 
     label: str
     shift: int
     line: bool
+    seed: Plan | None = None
+
+
+#: A posture seed longer than this many times the exact plan is not tried (its motion is
+#: far from time-optimal: the solve from it is slow and rarely ends shorter).
+SEED_LENGTH = 4.0
+#: IPOPT's iteration cap from a posture seed (at most ``max_iter``): a seed that does not
+#: converge quickly rarely ends shorter.
+SEED_ITER = 100
+#: A posture seed this close to the exact plan's posture (rad) is the same start: left out.
+SEED_APART = 0.05
+
+
+class _PostureBox(Constraint):
+    """The intermediate posture θ_am within a box (rad; inf for none), the start and the
+    goal wherever they are: the region of one posture seed."""
+
+    name = "posture region"
+
+    def __init__(self, lower: np.ndarray, upper: np.ndarray) -> None:
+        self.lower, self.upper = lower, upper
+
+    def swing_ok(self, robot: UnderactuatedRobot, mid: np.ndarray, path: PassivePath,
+                 which: str) -> np.ndarray:
+        return np.all((mid >= self.lower) & (mid <= self.upper), axis=1)
+
+
+def _side(plan: Plan, j: int, x: float) -> str:
+    """Which side of the start and goal active joint ``j``'s value ``x`` lies on."""
+    lo, hi = sorted((float(plan.start[plan.robot.a[j]]), float(plan.goal[plan.robot.a[j]])))
+    return "below" if x < lo else "above" if x > hi else "between"
+
+
+def _posture_seeds(plan: Plan, count: int, problem: Problem | None = None,
+                   found: Found | None = None) -> list[_Start]:
+    """Up to ``count`` other exact plans (the posture seeds of :class:`PolishOptions`): the
+    search's best plan with θ_am on each side of the start and the goal (below both, between
+    them, above both) other than the exact plan's own, with the plan's constraints, profiles
+    (optimised too when they were) and integrator; plans over :data:`SEED_LENGTH` times the
+    exact plan's duration, or within :data:`SEED_APART` of its posture, left out.
+
+    One active joint: the sides' bests of the plan's own search (``found``, from
+    ``search(..., alternatives=True)`` on ``problem``; searched again here when not given).
+    Several: for the joint that moves most (then the next), a search on each side."""
+    from .search import SearchOptions, _several, ranking_integrator, search
+
+    if count <= 0:
+        return []
+    r = plan.robot
+    s, g, m = plan.start[r.a], plan.goal[r.a], np.asarray(plan.intermediate, dtype=float)
+    profiles = (plan.swing_a.profile, plan.swing_b.profile)
+    family = (None if all(isinstance(f, Cycloid) for f in profiles)
+              else type(plan.swing_a.profile))
+    options = SearchOptions()
+    cache = SwingACache(16)  # the searches integrate the same Swing A candidates
+
+    def problem_with(cons: ConstraintSet, profs: tuple[Profile, Profile]) -> Problem:
+        p = Problem(r, plan.start, plan.goal, cons, plan.integrator, profiles=profs,
+                    cache=cache)
+        p.ranking = ranking_integrator(p, options)
+        return p
+
+    cands: list[tuple[Problem, Found, str]] = []
+    if r.a.size == 1:
+        if problem is None or found is None or not found.alternatives:
+            problem = problem_with(plan.constraints, profiles)
+            try:
+                found = search(problem, options, family, None, alternatives=True)
+            except NoPlanError:
+                return []
+        cands = [(problem, f, f"{r.joint_names[r.a[0]]} {_side(plan, 0, f.mid[0])} the "
+                  "start and goal") for f in found.alternatives]
+    else:
+        for j in np.argsort(-np.abs(g - s), kind="stable"):
+            lo, hi = min(s[j], g[j]), max(s[j], g[j])
+            for a, b, side in ((-np.inf, lo, "below"), (lo, hi, "between"),
+                               (hi, np.inf, "above")):
+                if len(cands) >= count or not b - a > 1e-9 or a <= m[j] <= b:
+                    continue
+                lower, upper = np.full(r.a.size, -np.inf), np.full(r.a.size, np.inf)
+                lower[j], upper[j] = a, b
+                cons = ConstraintSet(r, plan.constraints.items + (_PostureBox(lower, upper),))
+                # The plan's own search on this side, without the wider fallbacks (a side
+                # without a plan is skipped).
+                side_problem = problem_with(cons, (CYCLOID, CYCLOID) if family is None
+                                            else profiles)
+                try:
+                    f = _several(side_problem, options, family,
+                                 problem_with(cons, (CYCLOID, CYCLOID)))
+                except NoPlanError:
+                    continue
+                cands.append((side_problem, f, f"{r.joint_names[r.a[j]]} {side} the start "
+                              "and goal"))
+    seeds: list[_Start] = []
+    for prob, f, label in cands:
+        if len(seeds) >= count or np.abs(f.mid - m).max() <= SEED_APART:
+            continue
+        try:
+            seed = build_plan(prob, f.mid, f.conn, f.path_a, f.path_b, f.report, f.profiles)
+        except NoPlanError:
+            continue
+        if seed.durations.total <= SEED_LENGTH * plan.durations.total:
+            seeds.append(_Start(label, seed.turns - plan.turns, False, seed))
+    return seeds
 
 
 def _candidate(plan: Plan, start: _Start, options: PolishOptions, dyn: _Dynamics,

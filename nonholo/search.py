@@ -134,6 +134,10 @@ class Found:
     profiles: tuple[Profile, Profile]
     report: SearchReport
     candidates: np.ndarray
+    #: With ``search(..., alternatives=True)`` and one active joint: the best plan of each
+    #: side of the start and goal (θ_am below both, between, above both) that has one, the
+    #: answer's own side among them (the polish's posture seeds).
+    alternatives: tuple[Found, ...] = ()
 
 
 def ranking_integrator(problem: Problem, options: SearchOptions) -> RK4 | None:
@@ -208,6 +212,9 @@ class _Search1D:
     feasible: int
     grid_total: float  # the best predicted total on the paper's grid (every ``density``-th)
     profiles: tuple[Profile, Profile] = (CYCLOID, CYCLOID)  # the best one's
+    #: With ``sides``: the best of each side (below, between, above; None for none) as
+    #: (ends, connection, index, profiles).
+    sides: tuple[tuple[Ends, Connection, int, tuple[Profile, Profile]] | None, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -257,7 +264,8 @@ def splined_ends(problem: Problem, e: Ends, nodes: np.ndarray, fine: np.ndarray,
 
 def _search_1d(problem: Problem, span: float, step: float, node_step: float,
                density: int, minima: int,
-               variants: list[tuple[Profile, Profile]] | None = None) -> _Search1D | None:
+               variants: list[tuple[Profile, Profile]] | None = None,
+               sides: tuple[float, float] | None = None) -> _Search1D | None:
     """One active joint: the search θ_a0 ± span at ``step`` (the paper's), made cheap.
 
     θ_pA, dθ_pA/ds, θ_pB and dθ_pB/ds are smooth functions of the intermediate posture θ_am
@@ -273,6 +281,9 @@ def _search_1d(problem: Problem, span: float, step: float, node_step: float,
     ``variants`` (default: the problem's profiles) are (Swing A, Swing B) profile pairs: Swing
     A of the i-th and Swing B of the j-th are independent, so every pairing (i, j) is ranked
     from the swings of the variants alone (the profiles' joint optimisation).
+
+    ``sides`` (lo, hi): also the best posture of each side apart (below lo, between, above
+    hi; the polish's posture seeds), from the same grid and finalists of their own.
     """
     r = problem.robot
     variants = variants or [problem.profiles]
@@ -311,44 +322,60 @@ def _search_1d(problem: Problem, span: float, step: float, node_step: float,
     omega = pred.kappa_a * np.broadcast_to(rate_a[:, None], total.shape)
     with np.errstate(invalid="ignore", divide="ignore"):
         ahead = np.sign(omega) * (th_b[None] - th_a[:, None])
-    minima_all = [(total[ga, gb, i], ga, gb, i) for ga in range(G) for gb in range(G)
-                  for i in _local_minima(total[ga, gb])[:minima]]
-    picks: dict[tuple[int, int], list[float]] = {}
-    for _, ga, gb, i in sorted(minima_all)[:minima]:
-        row_w, row_h = omega[ga, gb], ahead[ga, gb]
-        pick = picks.setdefault((ga, gb), [])
-        pick.append(fine[i])
-        at_edge = False
-        branch = np.floor(row_h[i] / TWO_PI + 1e-12) if problem.wrap else 0.0
-        for j in (i - 1, i + 1):
-            if not (0 <= j < F) or not np.isfinite(row_w[j]) or row_w[j] == 0:
-                continue
-            e_i = (row_h[i] - TWO_PI * branch) / abs(row_w[i]) - problem.min_free
-            e_j = (row_h[j] - TWO_PI * branch) / abs(row_w[j]) - problem.min_free
-            if e_i >= 0 > e_j:
-                edge = fine[i] + e_i / (e_i - e_j) * (fine[j] - fine[i])
-                towards = np.sign(fine[i] - fine[j])
-                pick += [edge + towards * d for d in _EDGE_BACKOFF]
-                at_edge = True
-        if not at_edge:  # a smooth minimum: its neighbours bracket it
-            pick += [fine[j] for j in (i - 1, i + 1) if 0 <= j < F]
-    keys = list(picks)
-    fins = problem.ends_many([(x0 + np.unique(picks[key])[:, None], variants[key[0]][0],
-                               variants[key[1]][1]) for key in keys], table=True)
-    best: tuple[float, int, int] = (np.inf, -1, -1)
+    def picks_of(tot: np.ndarray) -> dict[tuple[int, int], list[float]]:
+        minima_all = [(tot[ga, gb, i], ga, gb, i) for ga in range(G) for gb in range(G)
+                      for i in _local_minima(tot[ga, gb])[:minima]]
+        picks: dict[tuple[int, int], list[float]] = {}
+        for _, ga, gb, i in sorted(minima_all)[:minima]:
+            row_w, row_h = omega[ga, gb], ahead[ga, gb]
+            pick = picks.setdefault((ga, gb), [])
+            pick.append(fine[i])
+            at_edge = False
+            branch = np.floor(row_h[i] / TWO_PI + 1e-12) if problem.wrap else 0.0
+            for j in (i - 1, i + 1):
+                if not (0 <= j < F) or not np.isfinite(row_w[j]) or row_w[j] == 0:
+                    continue
+                e_i = (row_h[i] - TWO_PI * branch) / abs(row_w[i]) - problem.min_free
+                e_j = (row_h[j] - TWO_PI * branch) / abs(row_w[j]) - problem.min_free
+                if e_i >= 0 > e_j:
+                    edge = fine[i] + e_i / (e_i - e_j) * (fine[j] - fine[i])
+                    towards = np.sign(fine[i] - fine[j])
+                    pick += [edge + towards * d for d in _EDGE_BACKOFF]
+                    at_edge = True
+            if not at_edge:  # a smooth minimum: its neighbours bracket it
+                pick += [fine[j] for j in (i - 1, i + 1) if 0 <= j < F]
+        return picks
+
+    # The finalists of the whole grid, then (``sides``) of each side's part of it apart, all
+    # integrated in one batch; the answer is the whole grid's best, as without sides.
+    sets = [picks_of(total)]
+    if sides is not None:
+        side = np.digitize(x0 + fine, sides)  # 0 below, 1 between, 2 above
+        sets += [picks_of(np.where(side == k, total, np.inf)) for k in range(3)]
+    keys = [(n, key) for n, picks in enumerate(sets) for key in picks]
+    fins = problem.ends_many([(x0 + np.unique(sets[n][key])[:, None], variants[key[0]][0],
+                               variants[key[1]][1]) for n, key in keys], table=True)
     conns = [problem.connect(f) for f in fins]
-    for gi, c in enumerate(conns):
+    bests: list[tuple[float, int, int]] = [(np.inf, -1, -1) for _ in sets]
+    for gi, ((n, _), c) in enumerate(zip(keys, conns)):
         i = int(np.argmin(c.total))
-        if c.total[i] < best[0]:
-            best = (float(c.total[i]), gi, i)
-    if not np.isfinite(best[0]):
+        if c.total[i] < bests[n][0]:
+            bests[n] = (float(c.total[i]), gi, i)
+    if not np.isfinite(bests[0][0]):
         return None
-    _, gi, i = best
+
+    def answer(b: tuple[float, int, int]) -> tuple[Ends, Connection, int, tuple[Profile, Profile]]:
+        _, gi, i = b
+        key = keys[gi][1]
+        return fins[gi], conns[gi], i, (variants[key[0]][0], variants[key[1]][1])
+
+    _, gi, i = bests[0]
     on_grid = np.mod(k, density) == 0
-    return _Search1D(ends=fins[gi], conn=conns[gi], best=i, assessed=F * G * G,
-                     feasible=feasible,
+    ends, conn, i, profiles = answer(bests[0])
+    return _Search1D(ends=ends, conn=conn, best=i, assessed=F * G * G, feasible=feasible,
                      grid_total=float(np.min(total[..., on_grid], initial=np.inf)),
-                     profiles=(variants[keys[gi][0]][0], variants[keys[gi][1]][1]))
+                     profiles=profiles,
+                     sides=tuple(answer(b) if np.isfinite(b[0]) else None for b in bests[1:]))
 
 
 def _refine_nd(problem: Problem, starts: np.ndarray, start_totals: np.ndarray, step: float,
@@ -515,30 +542,34 @@ def _no_feasible(problem: Problem, cands: np.ndarray, method: str,
     )
 
 
-def _search_one_joint(problem: Problem, options: SearchOptions, family: type | None
-                      ) -> Found | None:
+def _search_one_joint(problem: Problem, options: SearchOptions, family: type | None,
+                      alternatives: bool = False) -> Found | None:
     """The fast one-joint search (with the profiles' optimisation when ``family``); None
-    when it finds nothing (the exhaustive search then decides)."""
+    when it finds nothing (the exhaustive search then decides). ``alternatives``: the answer
+    carries the best plan of each side of the start and goal (:attr:`Found.alternatives`)."""
     span, step = options.span, options.step
+    x0, x1 = float(problem.start_a[0]), float(problem.goal_a[0])
+    sides = (min(x0, x1), max(x0, x1)) if alternatives else None
     if family is not None:
         # The cycloid's own search, then every pairing of a parameter grid (the cycloid
         # among them), then a finer grid around the best: the best of the three, so never
         # worse than the paper's profile.
         tries = [_search_1d(problem, span, step, _NODE_STEP, _DENSITY, minima=2,
-                            variants=[(CYCLOID, CYCLOID)])]
+                            variants=[(CYCLOID, CYCLOID)], sides=sides)]
         grid = _family_grid(family)
         tries.append(_search_1d(problem, span, step, _NODE_STEP, _DENSITY // 4, minima=4,
-                                variants=list(zip(grid, grid))))
+                                variants=list(zip(grid, grid)), sides=sides))
         if tries[-1] is not None:
             ga, gb = (_family_grid(family, c, 1) for c in tries[-1].profiles)
             G = max(len(ga), len(gb))
             ga, gb = ga + [ga[-1]] * (G - len(ga)), gb + [gb[-1]] * (G - len(gb))
             tries.append(_search_1d(problem, span, step, _NODE_STEP, _DENSITY, minima=4,
-                                    variants=list(zip(ga, gb))))
+                                    variants=list(zip(ga, gb)), sides=sides))
         tries = [t for t in tries if t is not None]
         found = min(tries, key=lambda t: t.conn.total[t.best]) if tries else None
     else:
-        found = _search_1d(problem, span, step, _NODE_STEP, _DENSITY, minima=2)
+        found = _search_1d(problem, span, step, _NODE_STEP, _DENSITY, minima=2, sides=sides)
+        tries = [found] if found is not None else []
     if found is None:
         return None
     i = found.best
@@ -549,9 +580,20 @@ def _search_one_joint(problem: Problem, options: SearchOptions, family: type | N
     report = SearchReport(method=method, candidates=found.assessed, feasible=found.feasible,
                           best_grid_total=found.grid_total, refined_total=float(conn.total[0]),
                           evaluations=problem.evaluations)
-    return Found(found.ends.mid[i], conn, found.ends.path_a.rows(slice(i, i + 1)),
-                 found.ends.path_b.rows(slice(i, i + 1)), found.profiles, report,
-                 _grid_candidates(problem, span, step))
+
+    def one(ends: Ends, c: Connection, j: int, profiles: tuple[Profile, Profile]) -> Found:
+        return Found(ends.mid[j], take(c, j), ends.path_a.rows(slice(j, j + 1)),
+                     ends.path_b.rows(slice(j, j + 1)), profiles, report,
+                     ends.mid[j][None])
+
+    alts = []
+    for k in range(3 if alternatives else 0):  # each side's best over the tries
+        best = [t.sides[k] for t in tries if t.sides[k] is not None]
+        if best:
+            alts.append(one(*min(best, key=lambda b: b[1].total[b[2]])))
+    return dataclasses.replace(
+        one(found.ends, found.conn, i, found.profiles),
+        candidates=_grid_candidates(problem, span, step), alternatives=tuple(alts))
 
 
 def _search_exhaustive(problem: Problem, options: SearchOptions) -> Found:
@@ -651,12 +693,13 @@ def _search_several(problem: Problem, options: SearchOptions, family: type | Non
 
 
 def search(problem: Problem, options: SearchOptions, family: type | None = None,
-           cycloid: Problem | None = None) -> Found:
+           cycloid: Problem | None = None, alternatives: bool = False) -> Found:
     """Search θ_am (and, with ``family``, each swing's profile parameters) for the least total
     time. ``problem.ranking`` is the fast search's integrator (see :func:`ranking_integrator`).
 
     Several active joints with ``family``: ``cycloid`` is the same problem with the paper's
-    profiles, whose own optimum is ranked too.
+    profiles, whose own optimum is ranked too. ``alternatives`` (one active joint, the fast
+    search): see :attr:`Found.alternatives`.
 
     Raises:
         NoPlanError: no candidate meets the sign condition within the constraints.
@@ -664,7 +707,7 @@ def search(problem: Problem, options: SearchOptions, family: type | None = None,
     if options.mode == "grid":
         return _search_exhaustive(problem, options)
     if problem.robot.a.size == 1:
-        found = _search_one_joint(problem, options, family)
+        found = _search_one_joint(problem, options, family, alternatives)
         if found is not None:
             return found
         log.info("the fast search found no posture; falling back to the exhaustive search "

@@ -154,3 +154,33 @@ def test_search_is_deterministic_for_a_seed():
                      search_options=nonholo.SearchOptions(seed=3))
     np.testing.assert_array_equal(a.intermediate, b.intermediate)
     assert a.search.candidates == 256 and 0 < a.search.feasible <= 256
+
+
+@pytest.mark.parametrize("family", [None, nonholo.BangBang])
+def test_search_alternatives_keep_the_answer(planar_2r, family):
+    """``search(..., alternatives=True)`` (the polish's posture seeds) returns the same answer
+    as without, and the best plan of each side of the start and goal: each on its own side,
+    each exact when integrated again on its own."""
+    from nonholo.search import SearchOptions, ranking_integrator, search
+
+    goal = np.array([1.0714, 0.0])
+    profiles = (nonholo.CYCLOID,) * 2 if family is None else (family(), family())
+
+    def problem() -> Problem:
+        p = Problem(planar_2r, np.array(PAPER_START), goal,
+                    make_constraints(planar_2r, 4 * np.pi), nonholo.RK4(), profiles=profiles)
+        p.ranking = ranking_integrator(p, SearchOptions())
+        return p
+
+    plain = search(problem(), SearchOptions(), family)
+    p = problem()
+    sided = search(p, SearchOptions(), family, alternatives=True)
+    assert not plain.alternatives
+    assert np.array_equal(plain.mid, sided.mid)
+    assert sided.conn.total[0] == plain.conn.total[0]
+    lo, hi = sorted((PAPER_START[0], goal[0]))
+    sides = [0 if f.mid[0] < lo else 2 if f.mid[0] > hi else 1 for f in sided.alternatives]
+    assert len(sides) >= 2 and len(set(sides)) == len(sides)
+    for f in sided.alternatives:  # its own profiles (optimised with a family)
+        (e,) = p.ends_many([(f.mid[None], *f.profiles)], table=True)
+        assert p.connect(e).total[0] == pytest.approx(f.conn.total[0], rel=1e-9)

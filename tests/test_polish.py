@@ -161,6 +161,52 @@ def test_polish_with_two_active_joints_is_shorter() -> None:
     assert p.check.final_error <= LANDING_TOL
 
 
+def test_posture_seeds_reach_a_shorter_motion(arm: nonholo.UnderactuatedRobot) -> None:
+    """Goal (1.0714, 0): the exact plan swings the other way first (θ_am ≈ −1.57 rad, below
+    the start), and its polish alone keeps that shape. From the best exact plan with θ_am between the
+    start and the goal the solve reaches a far shorter motion, which lands like any other."""
+    exact = nonholo.plan(arm, [0.0, 0.0], [1.0714, 0.0], optimize_profiles=True)
+    alone = polish_plan(exact, PolishOptions(postures=0))
+    seeded = polish_plan(exact)  # one active joint: two posture seeds by default
+    assert alone.kind == seeded.kind == "polished"
+    assert seeded.durations.total < 0.8 * alone.durations.total
+    # plan(..., polish=True) takes the seeds from its own search: the same motion.
+    planned = nonholo.plan(arm, [0.0, 0.0], [1.0714, 0.0], optimize_profiles=True, polish=True)
+    assert planned.durations.total == pytest.approx(seeded.durations.total, rel=1e-9)
+    rep = seeded.polish
+    assert rep is not None and rep.exact_total == pytest.approx(exact.durations.total)
+    labels = [label for label, _, _ in rep.tries]
+    assert labels[0] == "exact plan" and any("between" in lab for lab in labels[1:])
+    assert min(t for _, t, _ in rep.tries) == pytest.approx(seeded.durations.total)
+    chk = seeded.check
+    assert chk is not None and chk.defect <= 1e-6 and chk.final_error <= LANDING_TOL
+    err, _ = reference(seeded)
+    assert err <= LANDING_TOL
+    # The same request: from the start to the goal (the passive joint may end a turn apart
+    # from the exact plan's end: the seed's own turns).
+    end = seeded.sample(seeded.durations.total).q[0]
+    assert np.allclose(seeded.sample(0.0).q, exact.start)
+    assert np.allclose(end, seeded.goal_unwrapped, atol=LANDING_TOL)
+    turns = (end[arm.p] - exact.goal[arm.p]) / (2 * np.pi)
+    assert end[0] == pytest.approx(exact.goal[0], abs=LANDING_TOL)
+    assert abs(turns - round(turns)) <= LANDING_TOL
+
+
+def test_the_polish_leaves_the_exact_plan_as_it_was(arm: nonholo.UnderactuatedRobot) -> None:
+    """Planning with the polish (its search also returns each side's best) gives the same
+    exact plan: a polish capped at one iteration leaves it, identical to one planned alone."""
+    goal = [1.0714, 0.0]
+    alone = nonholo.plan(arm, [0.0, 0.0], goal, optimize_profiles=True)
+    kept = nonholo.plan(arm, [0.0, 0.0], goal, optimize_profiles=True,
+                        polish=PolishOptions(max_iter=1))
+    assert kept.kind == "exact" and kept.polish is not None and not kept.polish.accepted
+    assert len(kept.polish.tries) == 3  # the exact plan and two sides
+    assert np.array_equal(kept.intermediate, alone.intermediate)
+    assert kept.durations == alone.durations
+    assert (kept.swing_a.profile, kept.swing_b.profile) == (alone.swing_a.profile,
+                                                            alone.swing_b.profile)
+
+
 def test_polish_refusals(arm: nonholo.UnderactuatedRobot, polished: nonholo.Plan) -> None:
     with pytest.raises(nonholo.InputError, match="polish"):
         nonholo.plan(arm, [0.0, 0.0], [1.0, 1.0], polish="yes")
@@ -168,6 +214,9 @@ def test_polish_refusals(arm: nonholo.UnderactuatedRobot, polished: nonholo.Plan
         nonholo.plan(arm, [0.0, 0.0], [1.0, 1.0], start_rate=0.3, polish=True)
     with pytest.raises(nonholo.InputError, match="nodes"):
         PolishOptions(nodes=2)
+    for bad in (-1, 1.5, True):
+        with pytest.raises(nonholo.InputError, match="postures"):
+            PolishOptions(postures=bad)  # type: ignore[arg-type]
     with pytest.raises(nonholo.InputError, match="already"):
         polish_plan(polished)
     with pytest.raises(nonholo.InputError, match="Sec. 4"):
@@ -197,6 +246,12 @@ def test_cli_polish(tmp_path) -> None:
     bad = subprocess.run(cmd[:-2] + ["--polish-nodes", "1"], capture_output=True, text=True,
                          cwd=tmp_path)
     assert bad.returncode == 2 and "nodes" in bad.stderr and "Traceback" not in bad.stderr
+    for extra, word in ((["--polish-postures", "-1"], "postures"),
+                        (["--polish-postures", "2"], "add --polish")):
+        args = cmd[:-2] + extra if word == "postures" else \
+            [c for c in cmd if c not in ("--polish", "--json")] + extra
+        bad = subprocess.run(args, capture_output=True, text=True, cwd=tmp_path)
+        assert bad.returncode == 2 and word in bad.stderr and "Traceback" not in bad.stderr
 
 
 def test_a_constraint_of_ones_own_keeps_the_exact_plan(arm: nonholo.UnderactuatedRobot) -> None:

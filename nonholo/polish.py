@@ -184,15 +184,13 @@ class _Dynamics:
         Q = r.configuration(q)
         acc = r.join(u, app)
         B, n = q.shape[0], self.n
-        # Pinocchio returns views of its data's buffers: copied out at once.
-        J = np.empty((B, 2 * n + a.size))
-        row, col = np.empty((B, n)), np.empty((B, n))
+        # Pinocchio returns views of its data's buffers: copied out at once, as one block.
+        D = np.empty((B, 3, n, n))  # ∂τ/∂q, ∂τ/∂v, M (upper triangle)
         for b in range(B):
-            dq, dv, M = self._derivatives(self.model0, self.data0, Q[:, b], v[b], acc[b])
-            J[b, :n], J[b, n:2 * n] = dq[p], dv[p]
-            # data.M holds the upper triangle: M[p, j] is row p for j >= p, column p below.
-            row[b], col[b] = M[p], M[:, p]
-        J[:, 2 * n:] = np.where(a > p, row[:, a], col[:, a])
+            D[b] = self._derivatives(self.model0, self.data0, Q[:, b], v[b], acc[b])
+        row, col = D[:, 2, p, :], D[:, 2, :, p]  # M[p, j]: row p for j >= p, column p below
+        J = np.concatenate([D[:, 0, p, :], D[:, 1, p, :],
+                            np.where(a > p, row[:, a], col[:, a])], axis=1)
         J *= (-1.0 / row[:, p])[:, None]
         return app, J, Q, acc
 
@@ -203,11 +201,11 @@ class _Dynamics:
         n, p, a = self.n, self.p, self.a
         _, Jp, Q, acc = self._passive(q, v, u)
         B = q.shape[0]
-        tau, dq, dv = np.empty((B, a.size)), np.empty((B, a.size, n)), np.empty((B, a.size, n))
-        M = np.empty((B, n, n))
+        D = np.empty((B, 3, n, n))
         for b in range(B):
-            dq_b, dv_b, M[b] = self._derivatives(self.model, self.data, Q[:, b], v[b], acc[b])
-            tau[b], dq[b], dv[b] = self.data.tau[a], dq_b[a], dv_b[a]
+            D[b] = self._derivatives(self.model, self.data, Q[:, b], v[b], acc[b])
+        tau = self.robot.rnea(q, v, acc)[:, a]  # with the model's gravity, as D
+        dq, dv, M = D[:, 0][:, a], D[:, 1][:, a], D[:, 2]
         M = np.triu(M) + np.transpose(np.triu(M, 1), (0, 2, 1))  # (B, n, n), symmetric
         c = M[:, a, p][:, :, None]  # through θ̈_p
         J = np.concatenate([dq + c * Jp[:, None, :n], dv + c * Jp[:, None, n:2 * n],
@@ -784,32 +782,53 @@ def polish_plan(plan: Plan, options: PolishOptions | None = None, replay_rate: f
     reasons: list[str] = []
     status = ""  # IPOPT's, of the best motion (or of the first solve when none passes)
     its = 0
-    for start in starts:
-        margin, w_start, smoothing = [NODE_MARGIN, NODE_MARGIN], None, SMOOTHING
+    # Every start solved first; then their motions checked shortest first, and no further
+    # than the shortest that passes (a check costs about a third of a solve).
+    solved: list[tuple[float, int, _Start, _Solution, _Bounds, str, int]] = []
+    for n, start in enumerate(starts):
+        sol, bounds, st, it = _solve(plan, start, options, dyn)
+        its += it
+        status = status or st
+        if sol is None:
+            got = _candidate(plan, start, options, dyn, None, bounds, st, it, replay_rate)
+            tries.append((start.label, got.total, st))
+            reasons.append(got.reason)
+            continue
+        solved.append((float(sol.w[-1]), n, start, sol, bounds, st, it))
+    for T, _, start, sol, bounds, st, it in sorted(solved, key=lambda x: x[:2]):
+        if best is not None and T >= best.durations.total * (1.0 + 1e-6):
+            tries.append((start.label, T, f"{st} (not checked: longer than the best)"))
+            continue
+        margin, smoothing = [NODE_MARGIN, NODE_MARGIN], SMOOTHING
         for retry in range(MARGIN_RETRIES + 1):
-            sol, bounds, st, it = _solve(plan, start, options, dyn, (margin[0], margin[1]),
-                                         w_start, smoothing)
-            its += it
-            status = status or st
-            got = _candidate(plan, start, options, dyn, None if sol is None else sol.w, bounds,
-                             st, it, replay_rate)
+            if retry:
+                # A limit passed between the nodes: solve again, from this solution, with
+                # that limit tightened at the nodes by the excess (velocities scale as the
+                # excess, torques as its square), and smoother controls (from the second
+                # retry on: it changes the optimum the multipliers belong to, and the first
+                # tightening alone usually does).
+                k = 0 if got.limit == "velocity" else 1
+                margin[k] /= got.excess ** (1 + k) * (1.0 + 1e-3)
+                smoothing *= RETRY_SMOOTHING if retry > 1 else 1.0
+                again, bounds, st, it = _solve(plan, start, options, dyn,
+                                               (margin[0], margin[1]), sol, smoothing)
+                its += it
+                if again is None:
+                    got = _candidate(plan, start, options, dyn, None, bounds, st, it,
+                                     replay_rate)
+                    tries.append((start.label, got.total, st))
+                    reasons.append(got.reason)
+                    break
+                sol = again
+            got = _candidate(plan, start, options, dyn, sol.w, bounds, st, it, replay_rate)
             tries.append((start.label, got.total, st))
             if got.plan is not None:
                 if best is None or got.plan.durations.total < best.durations.total:
                     best, status = got.plan, st
                 break
             reasons.append(got.reason)
-            if got.excess <= 1.0 or sol is None or got.limit not in ("velocity", "torque"):
+            if got.excess <= 1.0 or got.limit not in ("velocity", "torque"):
                 break
-            # A limit passed between the nodes: solve again, from this solution, with that
-            # limit tightened at the nodes by the excess (velocities scale as the excess,
-            # torques as its square), and smoother controls.
-            k = 0 if got.limit == "velocity" else 1
-            margin[k] /= got.excess ** (1 + k) * (1.0 + 1e-3)
-            # (The smoothing from the second retry on: it changes the optimum the multipliers
-            # belong to, and the first tightening alone usually does.)
-            smoothing *= RETRY_SMOOTHING if retry else 1.0
-            w_start = sol
     if best is None:
         reason = "; ".join(dict.fromkeys(reasons)) or "no warm start was tried"
         log.warning("the polish left the exact plan in place: %s", reason)

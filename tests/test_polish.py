@@ -176,8 +176,9 @@ def test_posture_seeds_reach_a_shorter_motion(arm: nonholo.UnderactuatedRobot) -
     rep = seeded.polish
     assert rep is not None and rep.exact_total == pytest.approx(exact.durations.total)
     labels = [label for label, _, _ in rep.tries]
-    assert labels[0] == "exact plan" and any("between" in lab for lab in labels[1:])
+    assert "exact plan" in labels and labels[0].startswith("joint1 between")  # checked first
     assert min(t for _, t, _ in rep.tries) == pytest.approx(seeded.durations.total)
+    assert any("not checked" in st for _, _, st in rep.tries)  # the longer ones
     chk = seeded.check
     assert chk is not None and chk.defect <= 1e-6 and chk.final_error <= LANDING_TOL
     err, _ = reference(seeded)

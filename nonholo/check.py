@@ -31,7 +31,7 @@ import time
 
 import numpy as np
 
-from .collision import Clearance, Closest
+from .collision import CURVATURE_SAFETY, Clearance, Closest
 from .connection import take
 from .errors import InputError, NoPlanError
 from .integrate import RK4
@@ -195,7 +195,11 @@ def closest_along(plan: Plan, rate: float = CLEARANCE_RATE) -> Closest | None:
     world = c.world  # type: ignore[attr-defined]
     t = np.linspace(0.0, plan.durations.total,
                     max(2, int(np.ceil(plan.durations.total * rate)) + 1))
-    return world.clear(plan.sample(t).q, at=lambda u: plan.sample(u).q, params=t)
+    smp = plan.sample(t)
+    # Between samples a joint may turn back (the passive joint; a polished motion's active
+    # joints too): bounded by its accelerations (see nonholo.collision).
+    curvature = CURVATURE_SAFETY * np.abs(smp.ddq).max(axis=0)
+    return world.clear(smp.q, at=lambda u: plan.sample(u).q, params=t, curvature=curvature)
 
 
 #: Limits are checked on the sampled motion at this many samples per second (at most

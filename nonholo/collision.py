@@ -12,8 +12,14 @@ a link moves at most δ = Σ_j |Δθ_j| R_j, R_j being the largest distance from
 of any geometry it moves (its *reach*). So two geometries are at least
 (d_i + d_{i+1} − δ_1 − δ_2) / 2 apart everywhere between samples i and i+1, δ_1 and δ_2 being
 the two geometries' motions (zero for the scene); a segment where that falls short of the
-clearance is halved, there only, until it holds (:meth:`CollisionWorld.clear`). Cheapest first: the joint origins' heights above the floor rule out a
-candidate before any distance is computed.
+clearance is halved, there only, until it holds (:meth:`CollisionWorld.clear`). |Δθ_j| is
+the most joint j moves between the samples when it moves one way; a joint that may turn back
+between them (the passive joint along a swing, any joint of a polished motion) goes out and
+back by at most h² κ_j / 8 beyond its samples, h being the segment's parameter step and κ_j
+a bound on |d²θ_j/du²| (the largest sampled, doubled), so its |Δθ_j| is lengthened by twice
+that. The swings' active joints move one way (every profile's f is monotone), and so does
+the passive joint of a free rotation. Cheapest first: the joint origins' heights above the
+floor rule out a candidate before any distance is computed.
 
 Units: m, rad.
 """
@@ -42,6 +48,8 @@ log = logging.getLogger(__name__)
 #: A segment of a path is halved no further once it moves no point of the robot more than
 #: this, m.
 MIN_STEP = 0.001
+#: A bound on a joint's |d²θ/du²| between samples is the largest sampled, times this.
+CURVATURE_SAFETY = 2.0
 #: How a refusal names the joint-origin test's pair.
 FLOOR_TEST = "a joint origin – floor"
 #: Default clearance, m.
@@ -438,14 +446,20 @@ class CollisionWorld:
             out[:, j - 1] = p_j
         return out
 
-    def motion(self, theta: np.ndarray) -> np.ndarray:
+    def motion(self, theta: np.ndarray, params: np.ndarray | None = None,
+               curvature: np.ndarray | None = None) -> np.ndarray:
         """(N-1, G) δ between consecutive configurations: the most any point of each
-        geometry moves, m (the module's bound)."""
-        return np.abs(np.diff(theta, axis=0)) @ self.reach.T
+        geometry moves, m (the module's bound); with ``curvature`` (n,) bounds on
+        |d²θ_j/du²| along the path's parameters ``params`` (N,), joints may turn back
+        between samples (see the module)."""
+        step = np.abs(np.diff(theta, axis=0))
+        if curvature is not None and params is not None:
+            step = step + 0.25 * np.diff(params)[:, None] ** 2 * curvature[None, :]
+        return step @ self.reach.T
 
     def clear(self, theta: np.ndarray, target: float | None = None, tol: float = 1e-3,
-              max_points: int = 50_000, at: Any = None, params: np.ndarray | None = None
-              ) -> Closest:
+              max_points: int = 50_000, at: Any = None, params: np.ndarray | None = None,
+              curvature: np.ndarray | None = None) -> Closest:
         """The smallest distance along the path through ``theta`` (N, n), between its
         samples too (the module's bound): segments whose bound falls short are halved, only
         there, until it holds or a segment moves no point more than :data:`MIN_STEP`.
@@ -457,13 +471,15 @@ class CollisionWorld:
 
         ``at`` maps path parameters to configurations ((K,) -> (K, n)) and ``params`` (N,)
         are those of ``theta``'s rows: a halved segment then gets its point on the path
-        (at the parameter's midpoint), not on the straight line between its ends."""
+        (at the parameter's midpoint), not on the straight line between its ends.
+        ``curvature`` (n,): bounds on |d²θ_j/du²| in those parameters, for joints that may
+        turn back between samples (see the module); None: every joint moves one way."""
         pts = np.atleast_2d(np.asarray(theta, dtype=float))
         par = None if params is None else np.asarray(params, dtype=float)
         d = self.distances(pts)
         low = None  # the bound of each segment of the current samples
         while pts.shape[0] > 1:
-            m = self.motion(pts)
+            m = self.motion(pts, par, curvature)
             low = 0.5 * (d[:-1] + d[1:] - m[:, self._first] - m[:, self._second])
             floor = float(d.min()) - tol if target is None else float(target)
             if target is not None and d.min() < target:
@@ -561,9 +577,10 @@ class Clearance(Constraint):
         self.rejected[c.pair] = self.rejected.get(c.pair, 0) + 1
 
     def path_ok(self, theta: np.ndarray, resolution: Resolution, at: Any = None,
-                params: np.ndarray | None = None) -> bool:
-        """Whether the path through ``theta`` (N, n) keeps the clearance (``at`` and
-        ``params``: see :meth:`CollisionWorld.clear`)."""
+                params: np.ndarray | None = None, curvature: np.ndarray | None = None
+                ) -> bool:
+        """Whether the path through ``theta`` (N, n) keeps the clearance (``at``,
+        ``params`` and ``curvature``: see :meth:`CollisionWorld.clear`)."""
         w = self.world
         coarse = resolution is Resolution.COARSE
         if w.below_floor(theta, self.clearance if coarse else 0.0).any():
@@ -571,7 +588,7 @@ class Clearance(Constraint):
             return False
         if coarse:
             return True
-        c = w.clear(theta, self.clearance, at=at, params=params)
+        c = w.clear(theta, self.clearance, at=at, params=params, curvature=curvature)
         if c.distance < self.clearance:
             self._note(c)
             return False
@@ -608,7 +625,10 @@ class Clearance(Constraint):
                 q[:, robot.p] = spline(u)
                 return q
 
-            out[b] = self.path_ok(theta[b], resolution, at, s)
+            # The active joints move one way along a swing; the passive joint may turn back.
+            curvature = np.zeros(robot.n)
+            curvature[robot.p] = CURVATURE_SAFETY * float(np.abs(path.ddtheta[b]).max())
+            out[b] = self.path_ok(theta[b], resolution, at, s, curvature)
         return out
 
     def free_kappa(self, robot: UnderactuatedRobot, rotation: FreeRotation,

@@ -82,6 +82,31 @@ def test_the_bound_between_samples_is_conservative(arm):
     assert w.clear(path, target=truth + 0.005).distance < truth + 0.005  # not clear
 
 
+def test_a_joint_that_turns_back_between_samples_is_bounded(arm):
+    """The passive joint swings out to 1 rad and back between two samples that are the same
+    configuration, into a sphere: a bound that takes |Δθ| as the joint's whole motion would
+    call the path clear; with its curvature (|d²θ_p/du²| ≤ 8 rad) it is halved on the path
+    and the collision found."""
+    out = np.array([0.0, 1.0])
+    where = tip(arm, out)  # link 2's tip at the swing's height
+    w = CollisionWorld(arm, Scene(floor=None, obstacles=(sphere(0.03, where, name="s"),)))
+
+    def at(u: np.ndarray) -> np.ndarray:
+        u = np.atleast_1d(u)
+        return np.column_stack([np.zeros(u.size), 4.0 * u * (1.0 - u)])  # θ_p'' = −8
+
+    samples, params = at(np.array([0.0, 1.0])), np.array([0.0, 1.0])
+    assert float(w.distances(samples).min()) > 0.1  # both samples are far from the sphere
+    truth = float(w.distances(at(np.linspace(0.0, 1.0, 2001))).min())
+    assert truth < 0.0  # the tip passes through it
+    blind = w.clear(samples, target=0.01, at=at, params=params)
+    assert blind.distance > 0.01  # the monotone bound alone is fooled
+    seen = w.clear(samples, target=0.01, at=at, params=params, curvature=np.array([0.0, 8.0]))
+    assert seen.distance < 0.01
+    assert truth - 2e-3 <= w.clear(samples, at=at, params=params,
+                                   curvature=np.array([0.0, 8.0])).distance <= truth + 1e-9
+
+
 def test_an_obstacle_on_the_optimum_gives_the_next_clear_posture(arm):
     goal = (1.0, -2.0)
     free = nonholo.plan(arm, [0, 0], goal)

@@ -151,9 +151,10 @@ def _plan_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--polish-nodes", type=int, default=None, metavar="N",
                    help="node intervals of the polish (default 50)")
     p.add_argument("--polish-postures", type=int, default=None, metavar="K",
-                   help="also polish from K other exact plans (default 0), with the "
-                        "intermediate posture on the other sides of the start and goal: "
-                        "often much shorter, a search and a solve more each")
+                   help="also polish from K other exact plans, with the intermediate "
+                        "posture on the other sides of the start and goal (default: 2 for "
+                        "one active joint, from the plan's own search; 0 for several, where "
+                        "each costs a search): a solve more each, often much shorter")
     p.add_argument("--polish-variants", action="store_true",
                    help="also polish from straight lines to the goal and to its turn-shifted "
                         "copies (the passive goal +-2 pi): up to four solves instead of one")

@@ -476,6 +476,9 @@ class CollisionWorld:
         turn back between samples (see the module); None: every joint moves one way."""
         pts = np.atleast_2d(np.asarray(theta, dtype=float))
         par = None if params is None else np.asarray(params, dtype=float)
+        if curvature is not None and not np.all(np.isfinite(curvature)):
+            # No bound between the samples: the path is not shown clear.
+            return Closest(-np.inf, self.pairs[0] if self.pairs else "", 0)
         d = self.distances(pts)
         low = None  # the bound of each segment of the current samples
         while pts.shape[0] > 1:
@@ -488,10 +491,11 @@ class CollisionWorld:
             if not need.any() or pts.shape[0] >= max_points:
                 break
             idx = np.flatnonzero(need)
-            if at is not None and par is not None:
+            if par is not None:
                 mid_par = 0.5 * (par[idx] + par[idx + 1])
-                mids = np.atleast_2d(at(mid_par))
                 par = np.insert(par, idx + 1, mid_par)
+            if at is not None and par is not None:
+                mids = np.atleast_2d(at(mid_par))
             else:
                 mids = 0.5 * (pts[idx] + pts[idx + 1])
             pts = np.insert(pts, idx + 1, mids, axis=0)

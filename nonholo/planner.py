@@ -214,7 +214,7 @@ def plan(
     result = verified(result, problem, found, float(replay_rate)) if verify else result
     if polish_options is not None:
         result = polish_plan(result, polish_options, float(replay_rate),
-                             (problem, found) if found.alternatives else None)
+                             (problem, found) if sides else None)
     return result
 
 

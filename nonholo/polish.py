@@ -799,6 +799,11 @@ def polish_plan(plan: Plan, options: PolishOptions | None = None, replay_rate: f
         if best is not None and T >= best.durations.total * (1.0 + 1e-6):
             tries.append((start.label, T, f"{st} (not checked: longer than the best)"))
             continue
+        if not T < T0 * (1.0 - 1e-9):  # a posture seed's solve may end longer
+            tries.append((start.label, T, f"{st} (not checked: no shorter than the exact "
+                          "plan)"))
+            reasons.append(f"the solve is no shorter than the exact plan ({T:.4g} s)")
+            continue
         margin, smoothing = [NODE_MARGIN, NODE_MARGIN], SMOOTHING
         for retry in range(MARGIN_RETRIES + 1):
             if retry:
@@ -895,6 +900,24 @@ class _PostureBox(Constraint):
         return np.all((mid >= self.lower) & (mid <= self.upper), axis=1)
 
 
+def _seed(plan: Plan, problem: Problem, found: Found, label: str, others: list[Plan | None]
+          ) -> _Start | None:
+    """The exact plan of a search's answer as a posture seed, or None when it is the plan's
+    own posture or another seed's (within :data:`SEED_APART`), over :data:`SEED_LENGTH`
+    times the plan's duration, or cannot be built."""
+    postures = [plan.intermediate] + [o.intermediate for o in others if o is not None]
+    if any(np.abs(found.mid - np.asarray(m)).max() <= SEED_APART for m in postures):
+        return None
+    try:
+        seed = build_plan(problem, found.mid, found.conn, found.path_a, found.path_b,
+                          found.report, found.profiles)
+    except NoPlanError:
+        return None
+    if seed.durations.total > SEED_LENGTH * plan.durations.total:
+        return None
+    return _Start(label, seed.turns - plan.turns, False, seed)
+
+
 def _side(plan: Plan, j: int, x: float) -> str:
     """Which side of the start and goal active joint ``j``'s value ``x`` lies on."""
     lo, hi = sorted((float(plan.start[plan.robot.a[j]]), float(plan.goal[plan.robot.a[j]])))
@@ -906,21 +929,23 @@ def _posture_seeds(plan: Plan, count: int, problem: Problem | None = None,
     """Up to ``count`` other exact plans (the posture seeds of :class:`PolishOptions`): the
     search's best plan with θ_am on each side of the start and the goal (below both, between
     them, above both) other than the exact plan's own, with the plan's constraints, profiles
-    (optimised too when they were) and integrator; plans over :data:`SEED_LENGTH` times the
-    exact plan's duration, or within :data:`SEED_APART` of its posture, left out.
+    (a family's optimised again when either swing has one) and integrator, shortest first;
+    plans over :data:`SEED_LENGTH` times the exact plan's duration, or within
+    :data:`SEED_APART` of its posture or of another seed's, left out.
 
     One active joint: the sides' bests of the plan's own search (``found``, from
-    ``search(..., alternatives=True)`` on ``problem``; searched again here when not given).
-    Several: for the joint that moves most (then the next), a search on each side."""
-    from .search import SearchOptions, _several, ranking_integrator, search
+    ``search(..., alternatives=True)`` on ``problem``; its fast search again here, with
+    default search options, when not given). Several: for the joint that moves most (then
+    the next), a search on each side."""
+    from .search import SearchOptions, _search_one_joint, _several, ranking_integrator
 
     if count <= 0:
         return []
     r = plan.robot
     s, g, m = plan.start[r.a], plan.goal[r.a], np.asarray(plan.intermediate, dtype=float)
     profiles = (plan.swing_a.profile, plan.swing_b.profile)
-    family = (None if all(isinstance(f, Cycloid) for f in profiles)
-              else type(plan.swing_a.profile))
+    # Profiles of a family (either swing's, the other may be the cycloid): optimised again.
+    family = next((type(f) for f in profiles if not isinstance(f, Cycloid)), None)
     options = SearchOptions()
     cache = SwingACache(16)  # the searches integrate the same Swing A candidates
 
@@ -930,22 +955,30 @@ def _posture_seeds(plan: Plan, count: int, problem: Problem | None = None,
         p.ranking = ranking_integrator(p, options)
         return p
 
-    cands: list[tuple[Problem, Found, str]] = []
+    seeds: list[_Start] = []
     if r.a.size == 1:
-        if problem is None or found is None or not found.alternatives:
+        if problem is None or found is None:
+            # The plan's fast search again (without its exhaustive fallback: that has no
+            # sides); a plan searched without sides has no seeds.
             problem = problem_with(plan.constraints, profiles)
             try:
-                found = search(problem, options, family, None, alternatives=True)
+                found = _search_one_joint(problem, options, family, alternatives=True)
             except NoPlanError:
+                found = None
+            if found is None:
                 return []
-        cands = [(problem, f, f"{r.joint_names[r.a[0]]} {_side(plan, 0, f.mid[0])} the "
-                  "start and goal") for f in found.alternatives]
+        for f in sorted(found.alternatives, key=lambda f: f.conn.total[0]):  # shortest first
+            seed = _seed(plan, problem, f, f"{r.joint_names[r.a[0]]} "
+                         f"{_side(plan, 0, float(f.mid[0]))} the start and goal",
+                         [c.seed for c in seeds])
+            if seed is not None and len(seeds) < count:
+                seeds.append(seed)
     else:
         for j in np.argsort(-np.abs(g - s), kind="stable"):
             lo, hi = min(s[j], g[j]), max(s[j], g[j])
             for a, b, side in ((-np.inf, lo, "below"), (lo, hi, "between"),
                                (hi, np.inf, "above")):
-                if len(cands) >= count or not b - a > 1e-9 or a <= m[j] <= b:
+                if len(seeds) >= count or not b - a > 1e-9 or a <= m[j] <= b:
                     continue
                 lower, upper = np.full(r.a.size, -np.inf), np.full(r.a.size, np.inf)
                 lower[j], upper[j] = a, b
@@ -959,18 +992,10 @@ def _posture_seeds(plan: Plan, count: int, problem: Problem | None = None,
                                  problem_with(cons, (CYCLOID, CYCLOID)))
                 except NoPlanError:
                     continue
-                cands.append((side_problem, f, f"{r.joint_names[r.a[j]]} {side} the start "
-                              "and goal"))
-    seeds: list[_Start] = []
-    for prob, f, label in cands:
-        if len(seeds) >= count or np.abs(f.mid - m).max() <= SEED_APART:
-            continue
-        try:
-            seed = build_plan(prob, f.mid, f.conn, f.path_a, f.path_b, f.report, f.profiles)
-        except NoPlanError:
-            continue
-        if seed.durations.total <= SEED_LENGTH * plan.durations.total:
-            seeds.append(_Start(label, seed.turns - plan.turns, False, seed))
+                seed = _seed(plan, side_problem, f, f"{r.joint_names[r.a[j]]} {side} the "
+                             "start and goal", [c.seed for c in seeds])
+                if seed is not None:
+                    seeds.append(seed)
     return seeds
 
 

@@ -138,7 +138,10 @@ class PolishReport:
         iterations: The optimiser's iterations, all tries.
         wall: Time spent polishing, s (the solves, the re-integration and the check).
         tries: (warm start, duration s or NaN, status) of each solve: from the exact plan,
-            and with ``variants`` from straight lines to the goal and its turn-shifted copies.
+            the posture seeds and, with ``variants``, straight lines to the goal and its
+            turn-shifted copies; failed solves first, then in the order their motions were
+            checked (shortest first). A motion not checked (longer than one that passed, or
+            than the exact plan) has its solve's duration and says so in its status.
     """
 
     accepted: bool

@@ -351,7 +351,11 @@ def _search_1d(problem: Problem, span: float, step: float, node_step: float,
     sets = [picks_of(total)]
     if sides is not None:
         side = np.digitize(x0 + fine, sides)  # 0 below, 1 between, 2 above
-        sets += [picks_of(np.where(side == k, total, np.inf)) for k in range(3)]
+        for k in range(3):  # each side's minima, their neighbours and edges on that side
+            picks = picks_of(np.where(side == k, total, np.inf))
+            on = {key: [x for x in v if np.digitize(x0 + x, sides) == k]
+                  for key, v in picks.items()}
+            sets.append({key: v for key, v in on.items() if v})
     keys = [(n, key) for n, picks in enumerate(sets) for key in picks]
     fins = problem.ends_many([(x0 + np.unique(sets[n][key])[:, None], variants[key[0]][0],
                                variants[key[1]][1]) for n, key in keys], table=True)

@@ -878,10 +878,10 @@ class _Start:
 
 #: A posture seed longer than this many times the exact plan is not tried (its motion is
 #: far from time-optimal: the solve from it is slow and rarely ends shorter).
-SEED_LENGTH = 4.0
+SEED_LENGTH = 3.0
 #: IPOPT's iteration cap from a posture seed (at most ``max_iter``): a seed that does not
 #: converge quickly rarely ends shorter.
-SEED_ITER = 100
+SEED_ITER = 60
 #: A posture seed this close to the exact plan's posture (rad) is the same start: left out.
 SEED_APART = 0.05
 

@@ -143,7 +143,6 @@ class PolishOptions:
             raise InputError(f"polish tol and max_wall must be positive numbers, got "
                              f"{self.tol!r} and {self.max_wall!r}")
 
-
     def seeds_for(self, robot: UnderactuatedRobot) -> int:
         """The posture seeds tried on ``robot`` (see ``postures``)."""
         if self.postures is not None:
@@ -556,15 +555,15 @@ def _solve(plan: Plan, start: _Start, options: PolishOptions, dyn: _Dynamics,
     xs = np.concatenate([np.ones(n), np.full(n, RATE_SCALE)])
     us = acc.copy()
     jerk_step = np.where(np.isfinite(jerk), jerk / us / N, np.inf)  # |ΔU| / T, scaled
-    longest = max(plan.durations.total, start.seed.durations.total if start.seed else 0.0)
-    substeps = options.substeps or max(1, int(np.ceil(longest / (N * SOLVE_STEP) - 1e-9)))
-    sh = _Shooting(dyn, N, substeps, xs, us)
-    shoot, torque = _callbacks(sh, dyn, bool(np.isfinite(tq).any()))
-    w = ca.MX.sym("w", sh.nw)
     T0 = plan.durations.total
     # A posture seed may be longer than the exact plan: T is capped at the seed's duration
     # (a motion longer than the exact plan is refused afterwards).
     cap = start.seed.durations.total if start.seed is not None else T0
+    substeps = options.substeps or max(1, int(np.ceil(max(T0, cap) / (N * SOLVE_STEP)
+                                                      - 1e-9)))
+    sh = _Shooting(dyn, N, substeps, xs, us)
+    shoot, torque = _callbacks(sh, dyn, bool(np.isfinite(tq).any()))
+    w = ca.MX.sym("w", sh.nw)
     w0 = (_warm_start(plan, start, N, xs, us) if w_start is None else w_start.w.copy())
     Us = ca.reshape(w[sh.iu:sh.nw - 1], na, N + 1)  # column k: node k (row-major U)
     T = w[-1]
@@ -784,15 +783,18 @@ def polish_plan(plan: Plan, options: PolishOptions | None = None, replay_rate: f
     its = 0
     # Every start solved first; then their motions checked shortest first, and no further
     # than the shortest that passes (a check costs about a third of a solve).
+    def stopped(start: _Start, st: str, it: int) -> None:
+        tries.append((start.label, float("nan"), st))
+        reasons.append(f"IPOPT stopped with '{st}' after {it} iterations from the "
+                       f"{start.label}")
+
     solved: list[tuple[float, int, _Start, _Solution, _Bounds, str, int]] = []
     for n, start in enumerate(starts):
         sol, bounds, st, it = _solve(plan, start, options, dyn)
         its += it
         status = status or st
         if sol is None:
-            got = _candidate(plan, start, options, dyn, None, bounds, st, it, replay_rate)
-            tries.append((start.label, got.total, st))
-            reasons.append(got.reason)
+            stopped(start, st, it)
             continue
         solved.append((float(sol.w[-1]), n, start, sol, bounds, st, it))
     for T, _, start, sol, bounds, st, it in sorted(solved, key=lambda x: x[:2]):
@@ -806,34 +808,31 @@ def polish_plan(plan: Plan, options: PolishOptions | None = None, replay_rate: f
             continue
         margin, smoothing = [NODE_MARGIN, NODE_MARGIN], SMOOTHING
         for retry in range(MARGIN_RETRIES + 1):
-            if retry:
-                # A limit passed between the nodes: solve again, from this solution, with
-                # that limit tightened at the nodes by the excess (velocities scale as the
-                # excess, torques as its square), and smoother controls (from the second
-                # retry on: it changes the optimum the multipliers belong to, and the first
-                # tightening alone usually does).
-                k = 0 if got.limit == "velocity" else 1
-                margin[k] /= got.excess ** (1 + k) * (1.0 + 1e-3)
-                smoothing *= RETRY_SMOOTHING if retry > 1 else 1.0
-                again, bounds, st, it = _solve(plan, start, options, dyn,
-                                               (margin[0], margin[1]), sol, smoothing)
-                its += it
-                if again is None:
-                    got = _candidate(plan, start, options, dyn, None, bounds, st, it,
-                                     replay_rate)
-                    tries.append((start.label, got.total, st))
-                    reasons.append(got.reason)
-                    break
-                sol = again
-            got = _candidate(plan, start, options, dyn, sol.w, bounds, st, it, replay_rate)
+            got = _candidate(plan, start, options, dyn, sol.w, bounds, replay_rate)
             tries.append((start.label, got.total, st))
             if got.plan is not None:
                 if best is None or got.plan.durations.total < best.durations.total:
                     best, status = got.plan, st
                 break
             reasons.append(got.reason)
-            if got.excess <= 1.0 or got.limit not in ("velocity", "torque"):
+            if (retry == MARGIN_RETRIES or got.excess <= 1.0
+                    or got.limit not in ("velocity", "torque")):
                 break
+            # A limit passed between the nodes: solve again, from this solution, with that
+            # limit tightened at the nodes by the excess (velocities scale as the excess,
+            # torques as its square), and smoother controls from the second retry on (it
+            # changes the optimum the multipliers belong to, and the first tightening alone
+            # usually does).
+            k = 0 if got.limit == "velocity" else 1
+            margin[k] /= got.excess ** (1 + k) * (1.0 + 1e-3)
+            smoothing *= RETRY_SMOOTHING if retry else 1.0
+            again, bounds, st, it = _solve(plan, start, options, dyn, (margin[0], margin[1]),
+                                           sol, smoothing)
+            its += it
+            if again is None:
+                stopped(start, st, it)
+                break
+            sol = again
     if best is None:
         reason = "; ".join(dict.fromkeys(reasons)) or "no warm start was tried"
         log.warning("the polish left the exact plan in place: %s", reason)
@@ -968,10 +967,12 @@ def _posture_seeds(plan: Plan, count: int, problem: Problem | None = None,
             if found is None:
                 return []
         for f in sorted(found.alternatives, key=lambda f: f.conn.total[0]):  # shortest first
+            if len(seeds) >= count:
+                break
             seed = _seed(plan, problem, f, f"{r.joint_names[r.a[0]]} "
                          f"{_side(plan, 0, float(f.mid[0]))} the start and goal",
                          [c.seed for c in seeds])
-            if seed is not None and len(seeds) < count:
+            if seed is not None:
                 seeds.append(seed)
     else:
         for j in np.argsort(-np.abs(g - s), kind="stable"):
@@ -1000,15 +1001,11 @@ def _posture_seeds(plan: Plan, count: int, problem: Problem | None = None,
 
 
 def _candidate(plan: Plan, start: _Start, options: PolishOptions, dyn: _Dynamics,
-               w: np.ndarray | None, bounds: _Bounds, status: str, iters: int,
-               replay_rate: float) -> _Outcome:
+               w: np.ndarray, bounds: _Bounds, replay_rate: float) -> _Outcome:
     """The solve's solution refined, re-integrated into a :class:`PolishedPlan` and checked
     (see :func:`polish_plan`)."""
     r, T0 = plan.robot, plan.durations.total
     shift = start.shift
-    if w is None:
-        return _Outcome(None, f"IPOPT stopped with '{status}' after {iters} iterations from "
-                        f"the {start.label}", float("nan"))
     # At least as fine as the solve (a long motion or few nodes take more substeps).
     m = max(FINE_STEPS, 4 * bounds.substeps)
     fine = _Shooting(dyn, options.nodes, m, bounds.xs, bounds.us)

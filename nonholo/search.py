@@ -322,6 +322,7 @@ def _search_1d(problem: Problem, span: float, step: float, node_step: float,
     omega = pred.kappa_a * np.broadcast_to(rate_a[:, None], total.shape)
     with np.errstate(invalid="ignore", divide="ignore"):
         ahead = np.sign(omega) * (th_b[None] - th_a[:, None])
+
     def picks_of(tot: np.ndarray) -> dict[tuple[int, int], list[float]]:
         minima_all = [(tot[ga, gb, i], ga, gb, i) for ga in range(G) for gb in range(G)
                       for i in _local_minima(tot[ga, gb])[:minima]]
@@ -373,7 +374,6 @@ def _search_1d(problem: Problem, span: float, step: float, node_step: float,
         key = keys[gi][1]
         return fins[gi], conns[gi], i, (variants[key[0]][0], variants[key[1]][1])
 
-    _, gi, i = bests[0]
     on_grid = np.mod(k, density) == 0
     ends, conn, i, profiles = answer(bests[0])
     return _Search1D(ends=ends, conn=conn, best=i, assessed=F * G * G, feasible=feasible,

@@ -129,10 +129,14 @@ def replay_rate_of(rate: object) -> float:
     return float(rate)
 
 
-def verify(plan: Plan, rate: float = REPLAY_RATE) -> Check:
+def verify(plan: Plan, rate: float = REPLAY_RATE, sensitivity: bool = True) -> Check:
     """The plan's :class:`~nonholo.results.Check`: exactness (multiple-shooting defects and
     the passive torque residual) and open-loop sensitivity (amplification; where replays of
-    its torques, exact and sampled at ``rate`` Hz, end). See the module."""
+    its torques, exact and sampled at ``rate`` Hz, end). See the module.
+
+    ``sensitivity=False``: exactness alone, at about a third of the cost (what a plan run
+    closed loop needs, e.g. a closed loop's re-plans): ``final_error``, ``final_rate``,
+    ``amplification`` and ``replay_error`` are NaN."""
     r = plan.robot
     n, P = r.n, 2 * r.n
     bounds = _segments(plan)
@@ -144,6 +148,18 @@ def verify(plan: Plan, rate: float = REPLAY_RATE) -> Check:
     times = _stage_times(t0, t1, SEGMENT_STEPS)
     smp, residual = plan.sample_with_residual(times.ravel())
     exact = smp.tau.reshape(times.shape + (n,))
+    closest = closest_along(plan)
+    if not sensitivity:
+        h = ((t1 - t0) / SEGMENT_STEPS)[:, None]
+        d_exact = _rk4(r, x_plan[:-1], h, exact) - x_plan[1:]
+        nan = float("nan")
+        return Check(residual_max=float(np.abs(residual).max()),
+                     defect=float(np.abs(d_exact[:, :n]).max()),
+                     defect_rate=float(np.abs(d_exact[:, n:]).max()),
+                     final_error=nan, final_rate=nan, amplification=nan,
+                     replay_rate=float(rate), replay_error=nan, segments=int(K),
+                     clearance=closest.distance if closest else nan,
+                     clearance_pair=closest.pair if closest else "")
     sampled = _file_torques(plan, times.ravel(), rate).reshape(times.shape + (n,))
     # Exactness: every segment from the plan's state, with the plan's and the file's torques.
     h = np.tile((t1 - t0) / SEGMENT_STEPS, 2)[:, None]
@@ -163,7 +179,6 @@ def verify(plan: Plan, rate: float = REPLAY_RATE) -> Check:
         e_exact = phi[k] @ e_exact + d_exact[k]
         e_file = phi[k] @ e_file + d_file[k]
         total = phi[k] @ total
-    closest = closest_along(plan)
     return Check(
         residual_max=float(np.abs(residual).max()),
         defect=float(np.abs(d_exact[:, :n]).max()),
@@ -172,7 +187,7 @@ def verify(plan: Plan, rate: float = REPLAY_RATE) -> Check:
         # a polished motion's integration ends within its landing error) plus the drift.
         final_error=float(np.abs(x_plan[-1, :n] + e_exact[:n] - plan.goal_unwrapped).max()),
         final_rate=float(np.abs(x_plan[-1, n:] + e_exact[n:]).max()),
-        amplification=float(np.linalg.norm(total, 2)),
+        amplification=float(np.linalg.norm(total, 2)) if np.isfinite(total).all() else np.inf,
         replay_rate=float(rate),
         replay_error=float(np.abs(x_plan[-1, :n] + e_file[:n] - plan.goal_unwrapped).max()),
         segments=int(K),
@@ -380,11 +395,13 @@ def keeps_clearance(plan: Plan, check: Check) -> bool:
         check.clearance >= c.clearance - 1e-9  # type: ignore[attr-defined]
 
 
-def verified(plan: Plan, problem: Problem, found: Found, rate: float = REPLAY_RATE) -> Plan:
+def verified(plan: Plan, problem: Problem, found: Found, rate: float = REPLAY_RATE,
+             sensitivity: bool = True) -> Plan:
     """``plan`` with its check when it is exact; otherwise the first of the search's other
     candidate postures (integrated in full, best first, away from those that failed) whose
-    plan is. If none is, refuse: never a silently wrong plan. ``rate``: see :func:`verify`."""
-    first = verify(plan, rate)
+    plan is. If none is, refuse: never a silently wrong plan. ``rate``, ``sensitivity``: see
+    :func:`verify`."""
+    first = verify(plan, rate, sensitivity)
     if passes(first) and keeps_clearance(plan, first):
         if first.sensitive:
             log.info("the plan is exact but sensitive: it amplifies a start error %.3g-fold; "
@@ -404,7 +421,7 @@ def verified(plan: Plan, problem: Problem, found: Found, rate: float = REPLAY_RA
             alt = finished(build_plan(finer, plan.intermediate, conn, e.path_a, e.path_b,
                                       plan.search, (plan.swing_a.profile, plan.swing_b.profile)),
                            finer)
-            check = verify(alt, rate)
+            check = verify(alt, rate, sensitivity)
             if passes(check) and keeps_clearance(alt, check):
                 log.info("the plan is exact when integrated with RK4 at %d steps",
                          finer.integrator.steps)
@@ -429,7 +446,7 @@ def verified(plan: Plan, problem: Problem, found: Found, rate: float = REPLAY_RA
             alt = finished(build_plan(problem, cands[i], take(conn, int(i)),
                                       path_a.rows(slice(i, i + 1)), path_b.rows(slice(i, i + 1)),
                                       report), problem)
-            check = verify(alt, rate)
+            check = verify(alt, rate, sensitivity)
             if passes(check) and keeps_clearance(alt, check):
                 log.info("the posture %s passes its check (%.4g s instead of %.4g s)",
                          np.round(cands[i], 4).tolist(), alt.durations.total,

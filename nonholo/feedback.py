@@ -649,11 +649,13 @@ class LandingController:
 
     def _replan(self, theta: np.ndarray, rate: float, active: np.ndarray | None = None,
                 goal: np.ndarray | None = None, uncertainty: Uncertainty | None = None,
-                latency: float | None = None) -> tuple[Plan | None, float]:
+                latency: float | None = None, near: Plan | None = None
+                ) -> tuple[Plan | None, float]:
         """A plan of the current request on the current model from the measured ``theta``
         with the active joints at ``active`` (default as measured) and the passive joint
         turning at ``rate``, from the angle it will have when the plan starts (``latency``
-        later, default the setting's); (None, wall) when there is none."""
+        later, default the setting's), searched first near the plan ``near`` (one from a
+        nearby turning state); (None, wall) when there is none."""
         import time
 
         from .errors import NoPlanError
@@ -668,7 +670,8 @@ class LandingController:
             new = replan(self.inner.plan, start, start_rate=rate, robot=self.robot, goal=goal,
                          search_options=self._options(), uncertainty=uncertainty,
                          constraints=self.plan.constraints.tightened(
-                             self.settings.limit_margin, self.robot))
+                             self.settings.limit_margin, self.robot),
+                         near=near if rate else None, sensitivity=False)
         except (NoPlanError, InputError):
             new = None
         return new, time.perf_counter() - began
@@ -811,7 +814,10 @@ class LandingController:
                     return self._take_ahead(early, t_end, index)
                 if not t_ahead + cfg.wait_margin < t_wait:
                     return False
-        new, wall = self._replan(theta, rate, active=cur.intermediate)
+        # From the measured state; near the plan made ahead, when there is one (its start
+        # was predicted close to this one).
+        new, wall = self._replan(theta, rate, active=cur.intermediate,
+                                 near=ahead[0] if ahead is not None else None)
         t_c = cfg.latency + new.durations.total if new is not None else np.inf
         if ahead is not None and t_ahead <= t_c:
             self.replans.append(Replan(t, "swing c", wall, t_c, False, cfg.latency))

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from .check import finished, passes, replay_rate_of, verified
+from .check import finished, keeps_clearance, passes, replay_rate_of, verified
 from .collision import CLEARANCE, Clearance, Scene, no_clear_posture, world_for
 from .check import verify as check_plan
 from .constants import DEFAULT_STEPS, PAPER_MAX_ACC
@@ -266,22 +266,43 @@ def _built(problem: Problem, found: Found) -> Plan:
                                found.report, found.profiles), problem)
 
 
+#: A turning search whose finalists fail their check by this many defects in a row goes on
+#: with 4× the RK4 steps (the next finalists, integrated alike, mostly fail alike).
+DEFECT_FAILURES = 2
+
+
 def plan_turning(problem: Problem, options: SearchOptions, start_rate: float,
-                 verify: bool = True, replay_rate: float = 1000.0) -> Plan:
+                 verify: bool = True, replay_rate: float = 1000.0,
+                 near: Plan | None = None, sensitivity: bool = True) -> Plan:
     """The plan of a problem whose passive joint turns at the start at ``start_rate`` (rad/s,
     within its velocity limit): the search's finalists
     (:func:`~nonholo.turning.search_turning`), best first, until one holds its limits on the
-    sampled motion and passes its check (with 4× the RK4 steps if none does at the plan's)."""
+    sampled motion and passes its check (with 4× the RK4 steps once
+    :data:`DEFECT_FAILURES` fail by their defects, or none passes at the plan's). With
+    ``near`` (a plan from a nearby turning state) the search looks about its (θ_am, κ_A)
+    first, and over everything only if nothing there passes. ``sensitivity``: see
+    :func:`~nonholo.check.verify`."""
     _check_start_rate(problem.constraints, float(start_rate))
     problem.start_rate = float(start_rate)
     reasons: list[str] = []
-    tries = [problem]
+    tries: list[tuple[Problem, tuple[np.ndarray, float] | None]] = [(problem, None)]
+    if near is not None:
+        tries.insert(0, (problem, (np.asarray(near.intermediate, dtype=float),
+                                   float(near.kappa_a))))
     if isinstance(problem.integrator, RK4):
-        tries.append(dataclasses.replace(
-            problem, integrator=problem.integrator.with_steps(4 * problem.integrator.steps)))
-    for prob in tries:
-        with _collisions_named(prob.constraints):
-            finalists, report = search_turning(prob, options)
+        tries.append((dataclasses.replace(
+            problem, integrator=problem.integrator.with_steps(4 * problem.integrator.steps)),
+            None))
+    for prob, seed in tries:
+        try:
+            with _collisions_named(prob.constraints):
+                finalists, report = search_turning(prob, options, near=seed)
+        except NoPlanError as err:
+            if seed is None:
+                raise
+            reasons.append(f"near the seed: {err}")
+            continue
+        defects = 0
         for fin in finalists:
             try:
                 result = _built(prob, turning_found(prob, fin, report))
@@ -290,10 +311,17 @@ def plan_turning(problem: Problem, options: SearchOptions, start_rate: float,
                 continue
             if not verify:
                 return result
-            chk = check_plan(result, replay_rate)
-            if passes(chk):
+            chk = check_plan(result, replay_rate, sensitivity)
+            if passes(chk) and keeps_clearance(result, chk):
                 return result.with_check(chk)
+            if passes(chk):  # exact, but too close to the scene
+                reasons.append(f"its motion comes {chk.clearance:.3g} m close "
+                               f"({chk.clearance_pair})")
+                continue
             reasons.append(f"its check lands a segment {chk.defect:.2g} rad off")
+            defects += 1
+            if defects >= DEFECT_FAILURES and seed is None and prob is not tries[-1][0]:
+                break
     raise NoPlanError("no plan from the turning passive joint passes: "
                       + "; ".join(dict.fromkeys(reasons)))
 
@@ -302,13 +330,19 @@ def replan(plan: Plan, start: Any, *, start_rate: float = 0.0,
            robot: UnderactuatedRobot | None = None, goal: Any = None,
            search_options: SearchOptions | None = None, verify: bool = True,
            replay_rate: float = 1000.0, uncertainty: Uncertainty | None = None,
-           constraints: ConstraintSet | None = None) -> Plan:
+           constraints: ConstraintSet | None = None, near: Plan | None = None,
+           sensitivity: bool = True) -> Plan:
     """The same request as ``plan`` (its constraints, profiles and integrator) from another
     start, possibly with the passive joint turning (``start_rate``, rad/s), on another model
     of the arm (``robot``, e.g. an identified one; default the plan's) or to another goal.
     What a closed loop calls when the arm is not where its plan said; ``uncertainty`` as for
     :func:`plan` (from rest only); ``constraints`` replace the plan's (e.g. tightened, see
-    :meth:`~nonholo.constraints.ConstraintSet.tightened`)."""
+    :meth:`~nonholo.constraints.ConstraintSet.tightened`). ``near``: a plan from a nearby
+    turning state (e.g. one made ahead from a predicted state) whose intermediate posture and
+    Swing A factor the search looks about first (:mod:`nonholo.turning`), a fraction of the
+    whole search's time; the whole search runs when nothing there passes. ``sensitivity``:
+    False checks exactness alone (see :func:`~nonholo.check.verify`), for a plan run closed
+    loop."""
     robot = robot if robot is not None else plan.robot
     start = robot.check_angles(start, "start")
     goal = robot.check_angles(plan.goal if goal is None else goal, "goal")
@@ -318,8 +352,11 @@ def replan(plan: Plan, start: Any, *, start_rate: float = 0.0,
                       profiles=(plan.swing_a.profile, plan.swing_b.profile),
                       min_free=float(options.min_free))
     problem.ranking = ranking_integrator(problem, options)
+    if near is not None and not (isinstance(near, Plan) and near.start_rate):
+        raise InputError("near must be a plan from a turning start (a Plan with a start_rate)")
     if start_rate:
-        return plan_turning(problem, options, start_rate, verify, replay_rate)
+        return plan_turning(problem, options, start_rate, verify, replay_rate, near,
+                            sensitivity)
     family = type(plan.swing_a.profile)
     with _collisions_named(cons):
         found = (robust_search(problem, options, uncertainty,
@@ -327,7 +364,7 @@ def replan(plan: Plan, start: Any, *, start_rate: float = 0.0,
                                [problem.profiles, *_variants(family)])
                  if uncertainty is not None else search(problem, options))
     result = _built(problem, found)
-    return verified(result, problem, found, replay_rate) if verify else result
+    return verified(result, problem, found, replay_rate, sensitivity) if verify else result
 
 
 #: A plan longer than this (s) is said to be slow, with what slows it.

@@ -227,7 +227,8 @@ class Problem:
             mid: (M, n-1) postures θ_am, rad.
             kappa_a: (M, K) Swing A's factors for each posture, 1/s.
 
-        Returns the ends of the M·K pairs, posture-major (pair ``i·K + k``)."""
+        Returns the ends of the M·K pairs, posture-major (pair ``i·K + k``). Swing B is
+        integrated once per distinct posture (rows of ``mid`` may repeat)."""
         integrator = (self.ranking if coarse and self.ranking is not None
                       else self.integrator)
         res = Resolution.COARSE if coarse else Resolution.FINE
@@ -238,14 +239,15 @@ class Problem:
         need_table = table or self.constraints.reads_table
         pairs = np.repeat(mid, K, axis=0)
         sw_a, _ = self.swings(pairs)
-        _, sw_b = self.swings(mid)
+        distinct, which = np.unique(mid, axis=0, return_inverse=True)
+        _, sw_b = self.swings(distinct)
         jobs = [SwingJob(sw_a, np.full(M * K, self.start[p]),
                          rate0=self.start_rate / kappa_a.ravel()),
-                SwingJob(sw_b, np.full(M, self.goal[p]), backward=True)]
+                SwingJob(sw_b, np.full(distinct.shape[0], self.goal[p]), backward=True)]
         path_a, path_b = integrate_swings(r, jobs, integrator=integrator, table=need_table)
         self.evaluations += path_a.evaluations + path_b.evaluations
         path_b, k_b, in_b = self._assess_b(sw_b, path_b, res)
-        rep = np.repeat(np.arange(M), K)
+        rep = np.repeat(np.asarray(which).ravel(), K)
         return self._assess(pairs, sw_a, path_a, path_b.rows(rep), k_b[rep], in_b[rep], res)
 
     def connect(self, e: Ends, margin: float = 0.0) -> Connection:

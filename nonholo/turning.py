@@ -17,12 +17,19 @@ often there) are resolved, and the grid's best local minima are taken with small
 κ_A. Several: points just short of those edges along each of the best postures' ladders, and
 a batched pattern search in (θ_am, log κ_A) from the best pairs. The candidates are then
 integrated in full (the finalists, best first).
+
+Near a seed (``near``: the (θ_am, κ_A) of a plan made from a nearby state, e.g. the one a
+closed loop planned ahead from a predicted state) the same steps run on a small window about
+it (:data:`NEAR_NODES` postures :data:`NEAR_STEP` apart, :data:`NEAR_KAPPAS` factors over
+± :data:`NEAR_LOG` in log κ_A), with fewer finalists: a fraction of the search's time. Its
+caller falls back on the whole search when nothing there passes.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import logging
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -56,6 +63,21 @@ RANKING_STEPS = 16
 FINALISTS = 12
 #: Postures (the best by their ladder's best pair) whose edges along κ_A are located.
 EDGE_POSTURES = 16
+
+
+#: The window of a search near a seed: postures this far apart (rad), this many each side of
+#: the seed's (one active joint; several: the seed's posture, refined by the pattern search
+#: from steps of NEAR_STEP), κ_A ladders of NEAR_KAPPAS factors over exp(± NEAR_LOG) times the
+#: seed's, the local minima taken as finalists (one active joint) ...
+NEAR_STEP = NODE_STEP / 4.0
+NEAR_NODES = 3
+NEAR_KAPPAS = 9
+NEAR_LOG = 0.4
+NEAR_MINIMA = 2
+#: ... the best nodes of the window integrated in full besides, and (several active joints)
+#: the pattern search's starts.
+NEAR_FINALISTS = 2
+NEAR_STARTS = 2
 
 
 def connect_turning(problem: Problem, e: Ends, kappa_a: np.ndarray,
@@ -141,11 +163,13 @@ def _local_minima_2d(total: np.ndarray) -> np.ndarray:
 
 
 def _splined_1d(problem: Problem, mids: np.ndarray, ladder: np.ndarray, top: np.ndarray,
-                e: Ends) -> tuple[np.ndarray, np.ndarray, int]:
+                e: Ends, minima: int = MINIMA
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     """One active joint: the ends of the (posture, κ_A/κ_cl) node grid splined onto a grid
     :data:`FINE_POSTURES` × :data:`FINE_KAPPAS` times denser (they are smooth functions of
-    both, as along θ_am from rest), joined there; the best local minima with small shifts
-    in κ_A are returned as (postures (F, 1), κ_A (F,)) with the fine grid's size."""
+    both, as along θ_am from rest), joined there; the best ``minima`` local minima with small
+    shifts in κ_A are returned as (postures (F, 1), κ_A (F,), their minimum's total there
+    (F,) s) with the fine grid's size."""
     from .integrate import not_a_knot
 
     cons = problem.constraints
@@ -163,7 +187,7 @@ def _splined_1d(problem: Problem, mids: np.ndarray, ladder: np.ndarray, top: np.
             sides.append((idx, np.linspace(xs.min(), xs.max(),
                                            FINE_POSTURES * (idx.size - 1) + 1)))
     if not sides:
-        return np.empty((0, 1)), np.empty(0), 0
+        return np.empty((0, 1)), np.empty(0), np.empty(0), 0
     fx = np.concatenate([f for _, f in sides])
 
     def grid2(v: np.ndarray) -> np.ndarray:  # (M, K) -> (Fm, Fk), along κ then posture
@@ -196,11 +220,12 @@ def _splined_1d(problem: Problem, mids: np.ndarray, ladder: np.ndarray, top: np.
                        min_free=problem.min_free)
         keep &= conn.ok & (conn.kappa_a >= kap * (1.0 - 1e-12))
     total = np.where(keep, conn.total, np.inf)
-    picks = _local_minima_2d(total)[:MINIMA]
+    picks = _local_minima_2d(total)[:minima]
     i, j = np.unravel_index(picks, total.shape)
     pm = np.repeat(fx[i], len(SHIFTS))
     pk = (kap[i, j][:, None] * (1.0 + np.array(SHIFTS))[None, :]).ravel()
-    return problem.start_a[0] + pm[:, None], pk, int(total.size)
+    return (problem.start_a[0] + pm[:, None], pk, np.repeat(total[i, j], len(SHIFTS)),
+            int(total.size))
 
 
 #: Several active joints: the best pairs refined together by a pattern search in
@@ -211,16 +236,18 @@ REFINE_LOG_STEP = 0.2
 REFINE_ITERATIONS = 12
 
 
-def _refine(problem: Problem, mids: np.ndarray, kappa: np.ndarray, totals: np.ndarray
-            ) -> tuple[np.ndarray, np.ndarray]:
+def _refine(problem: Problem, mids: np.ndarray, kappa: np.ndarray, totals: np.ndarray,
+            step: float = REFINE_STEP, log_step: float = REFINE_LOG_STEP
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A batched pattern search over (θ_am, log κ_A) from several pairs at once, with the
     ranking integrator: every start tries ± its step along each posture axis and in log κ_A,
     all in one batch, moves to its best improvement or halves its step. Returns the pairs
-    reached (they are integrated in full with the finalists)."""
+    reached, with small shifts in κ_A, and their ranked totals (they are integrated in full
+    with the finalists)."""
     x = np.concatenate([mids, np.log(kappa)[:, None]], axis=1)
     f = totals.astype(float).copy()
     S, D = x.shape
-    h = np.tile(np.r_[np.full(D - 1, REFINE_STEP), REFINE_LOG_STEP], (S, 1))
+    h = np.tile(np.r_[np.full(D - 1, step), log_step], (S, 1))
     eye = np.eye(D)
     for _ in range(REFINE_ITERATIONS):
         trial = (x[:, None, :] + np.concatenate([eye, -eye])[None] * h[:, None, :]
@@ -233,13 +260,27 @@ def _refine(problem: Problem, mids: np.ndarray, kappa: np.ndarray, totals: np.nd
         f[better] = t[np.arange(S), j][better]
         h[~better] *= 0.5
     shift = 1.0 + np.array(SHIFTS)  # next to an edge, the full integration may fall off it
-    return np.repeat(x[:, :-1], shift.size, axis=0), (np.exp(x[:, -1])[:, None] * shift).ravel()
+    return (np.repeat(x[:, :-1], shift.size, axis=0),
+            (np.exp(x[:, -1])[:, None] * shift).ravel(), np.repeat(f, shift.size))
 
 
-def search_turning(problem: Problem, options: SearchOptions) -> tuple[list[Finalist],
-                                                                     SearchReport]:
-    """Search (θ_am, κ_A) from a turning start (see the module). Returns the finalists that
-    can be joined, best first, and the report.
+def _near_postures(problem: Problem, mid: np.ndarray) -> np.ndarray:
+    """The postures of a search near ``mid``: one active joint, :data:`NEAR_NODES` each side
+    :data:`NEAR_STEP` apart within the joint's limits; several, ``mid`` alone."""
+    r = problem.robot
+    if r.a.size > 1:
+        return np.asarray(mid, dtype=float)[None].copy()
+    lo, hi = r.lower[r.a][0], r.upper[r.a][0]
+    nodes = float(mid[0]) + NEAR_STEP * np.arange(-NEAR_NODES, NEAR_NODES + 1)
+    return nodes[(nodes >= lo) & (nodes <= hi)][:, None]
+
+
+def search_turning(problem: Problem, options: SearchOptions,
+                   near: tuple[np.ndarray, float] | None = None
+                   ) -> tuple[list[Finalist], SearchReport]:
+    """Search (θ_am, κ_A) from a turning start (see the module), or only near the pair
+    ``near`` = (θ_am (n-1,) rad, κ_A 1/s). Returns the finalists that can be joined, best
+    first, and the report.
 
     Raises:
         NoPlanError: no pair can be joined within the limits.
@@ -248,12 +289,20 @@ def search_turning(problem: Problem, options: SearchOptions) -> tuple[list[Final
     if options.ranking_steps is None:
         problem.ranking = ranking_integrator(
             problem, dataclasses.replace(options, ranking_steps=RANKING_STEPS))
-    mids = _postures(problem, options)
+    mids = _postures(problem, options) if near is None else _near_postures(problem, near[0])
     prof_a = problem.profiles[0]
     top = cons.closed_kappa(mids - problem.start_a[None], prof_a)  # (M,)
     top = np.where(np.isfinite(top), top, 10.0)  # an unlimited swing: up to 10 /s
-    K = KAPPAS if problem.robot.a.size == 1 else KAPPAS_ND
-    ladder = np.geomspace(KAPPA_LOW, 1.0, K)
+    if near is None:
+        K = KAPPAS if problem.robot.a.size == 1 else KAPPAS_ND
+        ladder = np.geomspace(KAPPA_LOW, 1.0, K)
+    else:  # the seed's factor relative to its posture's bound, and around it
+        K = NEAR_KAPPAS
+        seed_top = float(cons.closed_kappa(np.asarray(near[0], float)[None]
+                                           - problem.start_a[None], prof_a)[0])
+        rel = float(near[1]) / (seed_top if np.isfinite(seed_top) else 10.0)
+        rel = float(np.clip(rel, KAPPA_LOW, 1.0)) if np.isfinite(rel) else 1.0
+        ladder = rel * np.exp(np.linspace(-NEAR_LOG, NEAR_LOG, K))
     kappa = top[:, None] * ladder[None, :]
     e = problem.ends_turning(mids, kappa, coarse=True)
     conn = connect_turning(problem, e, kappa.ravel())
@@ -279,11 +328,13 @@ def search_turning(problem: Problem, options: SearchOptions) -> tuple[list[Final
         feasible += int(np.isfinite(c2.total).sum())
     ci, ck, ct = (np.concatenate(x) for x in (cand_i, cand_k, cand_t))
     method = (f"postures × {K} κ_A from a passive rate of {problem.start_rate:.4g} rad/s "
-              f"({len(mids)} postures, {ei.size} edge points)")
+              f"({len(mids)} postures{'' if near is None else ' near a seed'}, "
+              f"{ei.size} edge points)")
     extra_mid = np.empty((0, mids.shape[1]))
-    extra_k = np.empty(0)
+    extra_k = extra_t = np.empty(0)
     if problem.robot.a.size == 1 and feasible:
-        extra_mid, extra_k, size = _splined_1d(problem, mids, ladder, top, e)
+        extra_mid, extra_k, extra_t, size = _splined_1d(problem, mids, ladder, top, e,
+                                                        MINIMA if near is None else NEAR_MINIMA)
         method += f", splined to {size} pairs"
     if feasible == 0:
         raise NoPlanError(
@@ -292,17 +343,20 @@ def search_turning(problem: Problem, options: SearchOptions) -> tuple[list[Final
             "Swing A and before Swing B have opposite signs, or Swing B's factor that Eq. 11 "
             "then fixes exceeds its limits); try another goal, wider limits, or a wider search")
     order = np.argsort(ct, kind="stable")
-    order = order[np.isfinite(ct[order])][:FINALISTS if not extra_k.size else FINALISTS // 3]
-    if mids.shape[1] > 1 and order.size and REFINE_STARTS:
-        starts = order[:REFINE_STARTS]
-        extra_mid, extra_k = _refine(problem, mids[ci[starts]], ck[starts], ct[starts])
+    if near is not None:
+        taken, starts_of = NEAR_FINALISTS, NEAR_STARTS
+    else:
+        taken, starts_of = FINALISTS if not extra_k.size else FINALISTS // 3, REFINE_STARTS
+    order = order[np.isfinite(ct[order])][:taken]
+    if mids.shape[1] > 1 and order.size and starts_of:
+        starts = order[:starts_of]
+        extra_mid, extra_k, extra_t = _refine(problem, mids[ci[starts]], ck[starts], ct[starts],
+                                     *((REFINE_STEP, REFINE_LOG_STEP) if near is None
+                                       else (NEAR_STEP, REFINE_LOG_STEP / 4.0)))
         method += f", {starts.size} refined by a pattern search"
     fin_mid = np.concatenate([mids[ci[order]], extra_mid])
     fin_k = np.concatenate([ck[order], extra_k])
-    ef = problem.ends_turning(fin_mid, fin_k[:, None], table=True)
-    cf = connect_turning(problem, ef, fin_k)
-    out = [Finalist(fin_mid[j], take(cf, int(j)), ef.rows(slice(int(j), int(j) + 1)))
-           for j in np.argsort(cf.total, kind="stable") if np.isfinite(cf.total[j])]
+    out = _in_full(problem, fin_mid, fin_k, np.concatenate([ct[order], extra_t]))
     report = SearchReport(method=method, candidates=int(len(ci)), feasible=feasible,
                           best_grid_total=float(ct[order[0]]) if order.size else np.inf,
                           refined_total=float(out[0].conn.total[0]) if out else np.inf,
@@ -312,6 +366,60 @@ def search_turning(problem: Problem, options: SearchOptions) -> tuple[list[Final
             f"the pairs the search ranked ({method}) cannot be joined when integrated "
             "accurately; try a finer --steps or another goal")
     return out, report
+
+
+#: Finalists integrated in full in rounds, best ranked first: the first round's size, and
+#: how much (relative) a later candidate's ranked total may exceed the best total found in
+#: full so far and still be integrated before the finalists are returned (the ranked totals
+#: come from the ranking integrator; the rest are integrated only when every finalist
+#: before them failed its check).
+FIRST_ROUND = 10
+RANKED_SLACK = 0.01
+
+
+class _Finalists(list):  # type: ignore[type-arg]
+    """Finalists best first, the ones the ranking put far behind integrated on demand: a
+    list of those integrated so far that grows when iterated past its end."""
+
+    def __init__(self, first: list[Finalist], rest: Callable[[], list[Finalist]]) -> None:
+        super().__init__(first)
+        self._rest: Callable[[], list[Finalist]] | None = rest
+
+    def __iter__(self) -> Iterator[Finalist]:
+        i = 0
+        while True:
+            if i == len(self) and self._rest is not None:
+                more, self._rest = self._rest(), None
+                self.extend(more)
+            if i >= len(self):
+                return
+            yield self[i]
+            i += 1
+
+
+def _in_full(problem: Problem, mid: np.ndarray, kappa: np.ndarray, ranked: np.ndarray
+             ) -> list[Finalist]:
+    """The candidates integrated in full, best first: in ranked order, the first
+    :data:`FIRST_ROUND` and every one ranked within :data:`RANKED_SLACK` of the best total
+    found; the others only when iterated to (:class:`_Finalists`)."""
+    order = np.argsort(ranked, kind="stable")
+
+    def run(idx: np.ndarray) -> list[Finalist]:
+        if not idx.size:
+            return []
+        ef = problem.ends_turning(mid[idx], kappa[idx][:, None], table=True)
+        cf = connect_turning(problem, ef, kappa[idx])
+        return [Finalist(mid[idx[j]], take(cf, int(j)), ef.rows(slice(int(j), int(j) + 1)))
+                for j in np.argsort(cf.total, kind="stable") if np.isfinite(cf.total[j])]
+
+    first, rest = order[:FIRST_ROUND], order[FIRST_ROUND:]
+    out = run(first)
+    best = out[0].conn.total[0] if out else np.inf
+    close = rest[ranked[rest] <= best * (1.0 + RANKED_SLACK)] if np.isfinite(best) else rest
+    if close.size:
+        out = sorted(out + run(close), key=lambda f: float(f.conn.total[0]))
+        rest = rest[~np.isin(rest, close)]
+    return _Finalists(out, lambda: run(rest))
 
 
 def found(problem: Problem, fin: Finalist, report: SearchReport) -> Found:

@@ -71,6 +71,25 @@ def test_a_plan_with_a_wrong_swing_is_not_exact(paper_plan) -> None:
     assert not nonholo.check.passes(c)
 
 
+def test_exactness_alone_gives_the_same_defects_and_no_sensitivity(planned, paper_plan) -> None:
+    """``sensitivity=False`` (a closed loop's re-plans): the same multiple shooting, so the
+    same defects and residual; the sensitivity fields are NaN, not a stale or made-up value;
+    and it still refuses a plan that breaks the dynamics."""
+    import dataclasses
+
+    full, alone = verify(planned), verify(planned, sensitivity=False)
+    assert alone.defect == pytest.approx(full.defect, rel=1e-9, abs=1e-15)
+    assert alone.defect_rate == pytest.approx(full.defect_rate, rel=1e-9, abs=1e-15)
+    assert alone.residual_max == full.residual_max and alone.segments == full.segments
+    for name in ("final_error", "final_rate", "amplification", "replay_error"):
+        assert np.isnan(getattr(alone, name)) and np.isfinite(getattr(full, name))
+    assert not alone.sensitive
+    kb = paper_plan.kappa_b * 1.01
+    bad = dataclasses.replace(paper_plan, kappa_b=kb, durations=nonholo.Durations(
+        paper_plan.durations.swing_a, paper_plan.durations.free, 1.0 / kb))
+    assert not nonholo.check.passes(verify(bad, sensitivity=False))
+
+
 def _replay_of_file(plan: nonholo.Plan, rate: float) -> float:
     """A replay of the torques sampled at ``rate`` Hz, linear between samples, by DOP853 step
     by step between samples: max |θ(T) − goal| (rad)."""

@@ -104,3 +104,118 @@ def test_cli_plans_from_a_start_rate(capsys):
     assert code == 0
     out = json.loads(capsys.readouterr().out)
     assert out["start_rate"] == 0.5 and out["check"]["defect"] <= 1e-6
+
+
+def _turning_pair(arm, start, goal, rate, off):
+    """A plan from a turning start and the same request from a nearby state (the passive
+    joint ``off`` rad further, turning 4 % faster): what a closed loop re-plans from."""
+    ahead = nonholo.plan(arm, start, goal, start_rate=rate, scene=None)
+    near = np.array(start, dtype=float)
+    near[arm.p] += off
+    return ahead, near, 1.04 * rate
+
+
+@pytest.mark.parametrize("robot, start, goal, rate", [
+    ("planar_2r", [0.2, 0.3], [0.524, 1.571], 0.5),
+    ("planar_2r", [1.0, -1.0], [2.5, 3.0], -0.8),
+    ("planar_3r", [0.2, 0.3, -0.4], [1.0, -0.5, 1.2], 0.5),
+])
+def test_a_search_near_a_seed_finds_the_nearby_optimum_for_less(robot, start, goal, rate):
+    """Re-planning near the plan from a nearby state: a local search (its report says so),
+    exact like every plan, landing in an independent replay, as short as the whole search's
+    plan (within 1 %) for a fraction of its integrations."""
+    from nonholo.planner import replan
+
+    arm = nonholo.load(robot)
+    ahead, start2, rate2 = _turning_pair(arm, start, goal, rate, 0.03)
+    local = replan(ahead, start2, start_rate=rate2, near=ahead)
+    whole = replan(ahead, start2, start_rate=rate2)
+    assert "near a seed" in local.search.method and "near a seed" not in whole.search.method
+    assert local.check.defect <= 1e-6 and local.start_rate == rate2
+    assert local.durations.total <= 1.01 * whole.durations.total
+    assert local.search.evaluations < 0.5 * whole.search.evaluations
+    sim = simulate_open_loop(local, rtol=1e-12, atol=1e-12, torque_rate=16000.0)
+    assert np.abs(sim.q[-1] - local.goal_unwrapped).max() < 1e-4
+
+
+def test_a_seed_with_nothing_near_it_falls_back_on_the_whole_search(planar_2r, monkeypatch):
+    """When the window about the seed holds nothing that joins, the whole search runs and
+    its plan is returned, not a refusal; a seed far off in κ_A is still searched within the
+    whole search's range of factors (a plan, exact)."""
+    import nonholo.planner as planner
+    from nonholo.planner import replan
+
+    ahead, start2, rate2 = _turning_pair(planar_2r, [0.2, 0.3], [0.524, 1.571], 0.5, 0.03)
+    far = replan(ahead, start2, start_rate=rate2,
+                 near=dataclasses.replace(ahead, kappa_a=1e-6 * ahead.kappa_a))
+    assert far.check.defect <= 1e-6 and np.isfinite(far.durations.total)
+    whole = replan(ahead, start2, start_rate=rate2)
+    search = planner.search_turning
+
+    def nothing_near(problem, options, near=None):
+        if near is not None:
+            raise nonholo.NoPlanError("nothing joins here")
+        return search(problem, options)
+
+    monkeypatch.setattr(planner, "search_turning", nothing_near)
+    p = replan(ahead, start2, start_rate=rate2, near=ahead)
+    assert "near a seed" not in p.search.method and p.check.defect <= 1e-6
+    assert p.durations.total == pytest.approx(whole.durations.total, rel=1e-12)
+
+
+def test_a_seed_must_be_a_plan_from_a_turning_start(planar_2r):
+    from nonholo.planner import replan
+
+    rest = nonholo.plan(planar_2r, [0.2, 0.3], [0.524, 1.571], scene=None)
+    with pytest.raises(nonholo.InputError, match="near"):
+        replan(rest, [0.2, 0.35], start_rate=0.5, near=rest)
+    with pytest.raises(nonholo.InputError, match="near"):
+        replan(rest, [0.2, 0.35], start_rate=0.5, near=(0.3, 1.0))
+
+
+def test_finalists_in_rounds_give_the_plan_of_all_at_once(planar_2r, monkeypatch):
+    """The finalists ranked far behind are integrated only when needed: the plan is the one
+    integrating every finalist gives, with fewer integrations."""
+    import nonholo.turning as turning
+
+    starts = [([0.2, 0.3], [0.524, 1.571], 0.5), ([1.0, -1.0], [2.5, 3.0], -0.8),
+              ([-0.5, 2.0], [0.3, -2.5], 1.5)]
+    rounds = [nonholo.plan(planar_2r, s, g, start_rate=w, scene=None) for s, g, w in starts]
+    monkeypatch.setattr(turning, "FIRST_ROUND", 10 ** 6)
+    once = [nonholo.plan(planar_2r, s, g, start_rate=w, scene=None) for s, g, w in starts]
+    for a, b in zip(rounds, once):
+        assert a.durations.total == pytest.approx(b.durations.total, rel=1e-12)
+        np.testing.assert_allclose(a.intermediate, b.intermediate, atol=1e-12)
+        assert a.search.evaluations <= b.search.evaluations
+    assert sum(a.search.evaluations for a in rounds) < sum(b.search.evaluations for b in once)
+
+
+def test_lazy_finalists_are_integrated_when_iterated_to():
+    from nonholo.turning import _Finalists
+
+    calls = []
+    fin = _Finalists([1, 2], lambda: calls.append(1) or [3, 4])
+    assert list(fin)[:1] == [1] and calls == [1]  # iterating to the end runs the rest once
+    assert list(fin) == [1, 2, 3, 4] and calls == [1]
+    it = iter(_Finalists([1], lambda: calls.append(2) or [5]))
+    assert next(it) == 1 and calls == [1]  # not before it is needed
+
+
+def test_repeated_postures_share_one_swing_b(planar_2r):
+    """ends_turning integrates Swing B once per distinct posture: the same ends as when
+    every pair's posture is given apart."""
+    from nonholo.constants import PAPER_MAX_ACC
+    from nonholo.constraints import make_constraints
+    from nonholo.problem import Problem
+
+    cons = make_constraints(planar_2r, PAPER_MAX_ACC)
+    prob = Problem(planar_2r, np.array([0.2, 0.3]), np.array([0.524, 1.571]), cons, RK4(64))
+    prob.start_rate = 0.5
+    mids = np.array([[0.9], [0.9], [1.3], [0.9]])
+    kap = np.array([0.4, 0.5, 0.6, 0.7])
+    together = prob.ends_turning(mids, kap[:, None], table=True)
+    apart = [prob.ends_turning(mids[i:i + 1], kap[i:i + 1, None], table=True) for i in range(4)]
+    for i, e in enumerate(apart):
+        assert together.theta_pB[i] == pytest.approx(e.theta_pB[0], rel=1e-13)
+        assert together.theta_pA[i] == pytest.approx(e.theta_pA[0], rel=1e-13)
+        assert together.kappa_a_max[i] == pytest.approx(e.kappa_a_max[0], rel=1e-12)

@@ -352,8 +352,9 @@ def replan(plan: Plan, start: Any, *, start_rate: float = 0.0,
                       profiles=(plan.swing_a.profile, plan.swing_b.profile),
                       min_free=float(options.min_free))
     problem.ranking = ranking_integrator(problem, options)
-    if near is not None and not (isinstance(near, Plan) and near.start_rate):
-        raise InputError("near must be a plan from a turning start (a Plan with a start_rate)")
+    if near is not None and not isinstance(near, Plan):
+        raise InputError(f"near must be a nonholo.Plan (its intermediate posture and Swing A "
+                         f"factor seed the search), got {type(near).__name__}")
     if start_rate:
         return plan_turning(problem, options, start_rate, verify, replay_rate, near,
                             sensitivity)

@@ -356,7 +356,8 @@ def search_turning(problem: Problem, options: SearchOptions,
         method += f", {starts.size} refined by a pattern search"
     fin_mid = np.concatenate([mids[ci[order]], extra_mid])
     fin_k = np.concatenate([ck[order], extra_k])
-    out = _in_full(problem, fin_mid, fin_k, np.concatenate([ct[order], extra_t]))
+    out = _in_full(problem, fin_mid, fin_k, np.concatenate([ct[order], extra_t]),
+                   FIRST_ROUND if near is None else fin_k.size)
     report = SearchReport(method=method, candidates=int(len(ci)), feasible=feasible,
                           best_grid_total=float(ct[order[0]]) if order.size else np.inf,
                           refined_total=float(out[0].conn.total[0]) if out else np.inf,
@@ -397,11 +398,13 @@ class _Finalists(list):  # type: ignore[type-arg]
             i += 1
 
 
-def _in_full(problem: Problem, mid: np.ndarray, kappa: np.ndarray, ranked: np.ndarray
-             ) -> list[Finalist]:
+def _in_full(problem: Problem, mid: np.ndarray, kappa: np.ndarray, ranked: np.ndarray,
+             first_round: int = FIRST_ROUND) -> list[Finalist]:
     """The candidates integrated in full, best first: in ranked order, the first
-    :data:`FIRST_ROUND` and every one ranked within :data:`RANKED_SLACK` of the best total
-    found; the others only when iterated to (:class:`_Finalists`)."""
+    ``first_round`` and every one ranked within :data:`RANKED_SLACK` of the best total
+    found; the others only when iterated to (:class:`_Finalists`). (Each round is one pass
+    of the integrator, whose cost is mostly per step: a search near a seed, with few
+    candidates, integrates them in one.)"""
     order = np.argsort(ranked, kind="stable")
 
     def run(idx: np.ndarray) -> list[Finalist]:
@@ -412,7 +415,7 @@ def _in_full(problem: Problem, mid: np.ndarray, kappa: np.ndarray, ranked: np.nd
         return [Finalist(mid[idx[j]], take(cf, int(j)), ef.rows(slice(int(j), int(j) + 1)))
                 for j in np.argsort(cf.total, kind="stable") if np.isfinite(cf.total[j])]
 
-    first, rest = order[:FIRST_ROUND], order[FIRST_ROUND:]
+    first, rest = order[:first_round], order[first_round:]
     out = run(first)
     best = out[0].conn.total[0] if out else np.inf
     close = rest[ranked[rest] <= best * (1.0 + RANKED_SLACK)] if np.isfinite(best) else rest

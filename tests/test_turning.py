@@ -163,14 +163,16 @@ def test_a_seed_with_nothing_near_it_falls_back_on_the_whole_search(planar_2r, m
     assert p.durations.total == pytest.approx(whole.durations.total, rel=1e-12)
 
 
-def test_a_seed_must_be_a_plan_from_a_turning_start(planar_2r):
+def test_a_seed_must_be_a_plan(planar_2r):
+    """A seed is a Plan (its posture and Swing A factor), e.g. the plan from rest: a tuple
+    is refused by name, not read as something else."""
     from nonholo.planner import replan
 
     rest = nonholo.plan(planar_2r, [0.2, 0.3], [0.524, 1.571], scene=None)
-    with pytest.raises(nonholo.InputError, match="near"):
-        replan(rest, [0.2, 0.35], start_rate=0.5, near=rest)
-    with pytest.raises(nonholo.InputError, match="near"):
+    with pytest.raises(nonholo.InputError, match="near must be a nonholo.Plan"):
         replan(rest, [0.2, 0.35], start_rate=0.5, near=(0.3, 1.0))
+    p = replan(rest, [0.2, 0.35], start_rate=0.5, near=rest)
+    assert p.start_rate == 0.5 and p.check.defect <= 1e-6
 
 
 def test_finalists_in_rounds_give_the_plan_of_all_at_once(planar_2r, monkeypatch):

@@ -221,3 +221,26 @@ def test_repeated_postures_share_one_swing_b(planar_2r):
         assert together.theta_pB[i] == pytest.approx(e.theta_pB[0], rel=1e-13)
         assert together.theta_pA[i] == pytest.approx(e.theta_pA[0], rel=1e-13)
         assert together.kappa_a_max[i] == pytest.approx(e.kappa_a_max[0], rel=1e-12)
+
+
+def test_two_defect_failures_move_on_to_the_finer_integrator(planar_2r, monkeypatch):
+    """When the first finalists fail their check by their defects, the search goes on with
+    4× the RK4 steps after two of them, not after every finalist; the plan it returns is
+    the finer one's, checked."""
+    import nonholo.planner as planner
+
+    real = planner.check_plan
+    seen = []
+
+    def coarse_fails(plan, rate, sensitivity=True):
+        c = real(plan, rate, sensitivity)
+        seen.append(plan.integrator.steps)
+        if plan.integrator.steps == base:
+            return dataclasses.replace(c, defect=1.0)  # as if the integration were too coarse
+        return c
+
+    base = nonholo.plan(planar_2r, [0.2, 0.3], [0.524, 1.571], start_rate=0.5).integrator.steps
+    monkeypatch.setattr(planner, "check_plan", coarse_fails)
+    p = nonholo.plan(planar_2r, [0.2, 0.3], [0.524, 1.571], start_rate=0.5)
+    assert seen[:2] == [base, base] and seen[2] == 4 * base
+    assert p.integrator.steps == 4 * base and p.check.defect <= 1e-6

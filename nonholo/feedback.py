@@ -467,7 +467,9 @@ class Landing:
             swing's end
             it is taken when the measured passive angle and rate are within
             ``ahead_tolerance`` (rad, rad/s) of the prediction, and re-planned from the
-            measured state otherwise. 0: Swing C is planned at the swing's end only.
+            measured state otherwise, searching first near the plan made ahead
+            (``replan(..., near=)``, a fraction of the whole search's time). 0: Swing C is
+            planned at the swing's end only.
         ahead_tolerance: See ``lookahead``.
         max_corrections: Corrective motions after Swing B (the arm not landed), at most ...
         max_correction_time: ... each at most this long, s.

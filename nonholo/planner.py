@@ -355,6 +355,9 @@ def replan(plan: Plan, start: Any, *, start_rate: float = 0.0,
     if near is not None and not isinstance(near, Plan):
         raise InputError(f"near must be a nonholo.Plan (its intermediate posture and Swing A "
                          f"factor seed the search), got {type(near).__name__}")
+    if near is not None and not start_rate:
+        raise InputError("near seeds the search from a turning start: give a start_rate, "
+                         "or leave near out")
     if start_rate:
         return plan_turning(problem, options, start_rate, verify, replay_rate, near,
                             sensitivity)

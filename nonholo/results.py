@@ -114,12 +114,14 @@ class Check:
     clearance_pair: str = ""
 
     @property
-    def sensitive(self) -> bool:
+    def sensitive(self) -> bool | None:
         """The motion amplifies a start error more than :data:`SENSITIVE_AMPLIFICATION`: run it
-        closed loop."""
-        return self.amplification > SENSITIVE_AMPLIFICATION
+        closed loop. None when the check did not measure it (exactness alone)."""
+        if np.isnan(self.amplification):
+            return None
+        return bool(self.amplification > SENSITIVE_AMPLIFICATION)
 
-    def summary(self) -> dict[str, float | int | bool]:
+    def summary(self) -> dict[str, float | int | bool | None]:
         return {**dataclasses.asdict(self), "sensitive": self.sensitive}
 
 

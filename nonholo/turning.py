@@ -290,6 +290,9 @@ def search_turning(problem: Problem, options: SearchOptions,
         problem.ranking = ranking_integrator(
             problem, dataclasses.replace(options, ranking_steps=RANKING_STEPS))
     mids = _postures(problem, options) if near is None else _near_postures(problem, near[0])
+    if not mids.shape[0]:
+        raise NoPlanError("no posture of the window about the seed lies within the active "
+                          "joint's limits")
     prof_a = problem.profiles[0]
     top = cons.closed_kappa(mids - problem.start_a[None], prof_a)  # (M,)
     top = np.where(np.isfinite(top), top, 10.0)  # an unlimited swing: up to 10 /s
@@ -300,7 +303,8 @@ def search_turning(problem: Problem, options: SearchOptions,
         K = NEAR_KAPPAS
         seed_top = float(cons.closed_kappa(np.asarray(near[0], float)[None]
                                            - problem.start_a[None], prof_a)[0])
-        rel = float(near[1]) / (seed_top if np.isfinite(seed_top) else 10.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rel = float(near[1]) / (seed_top if np.isfinite(seed_top) else 10.0)
         rel = float(np.clip(rel, KAPPA_LOW, 1.0)) if np.isfinite(rel) else 1.0
         ladder = rel * np.exp(np.linspace(-NEAR_LOG, NEAR_LOG, K))
     kappa = top[:, None] * ladder[None, :]

@@ -83,7 +83,8 @@ def test_exactness_alone_gives_the_same_defects_and_no_sensitivity(planned, pape
     assert alone.residual_max == full.residual_max and alone.segments == full.segments
     for name in ("final_error", "final_rate", "amplification", "replay_error"):
         assert np.isnan(getattr(alone, name)) and np.isfinite(getattr(full, name))
-    assert not alone.sensitive
+    assert alone.sensitive is None and full.sensitive in (True, False)  # unknown, not "no"
+    assert alone.summary()["sensitive"] is None
     kb = paper_plan.kappa_b * 1.01
     bad = dataclasses.replace(paper_plan, kappa_b=kb, durations=nonholo.Durations(
         paper_plan.durations.swing_a, paper_plan.durations.free, 1.0 / kb))

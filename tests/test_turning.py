@@ -173,6 +173,22 @@ def test_a_seed_must_be_a_plan(planar_2r):
         replan(rest, [0.2, 0.35], start_rate=0.5, near=(0.3, 1.0))
     p = replan(rest, [0.2, 0.35], start_rate=0.5, near=rest)
     assert p.start_rate == 0.5 and p.check.defect <= 1e-6
+    with pytest.raises(nonholo.InputError, match="start_rate"):  # not silently ignored
+        replan(rest, [0.2, 0.35], near=p)
+
+
+def test_a_seed_outside_the_joint_limits_falls_back_on_the_whole_search(planar_2r, monkeypatch):
+    """A window about a seed beyond the active joint's limits holds no posture: the search
+    near it refuses (NoPlanError, not a crash), and the whole search gives the plan."""
+    from nonholo.planner import replan
+
+    ahead = nonholo.plan(planar_2r, [0.2, 0.3], [0.524, 1.571], start_rate=0.5, scene=None)
+    monkeypatch.setattr(planar_2r, "lower", np.full(2, -3.0))
+    monkeypatch.setattr(planar_2r, "upper", np.full(2, 3.0))
+    far = dataclasses.replace(ahead, intermediate=np.array([100.0]))
+    p = replan(ahead, [0.2, 0.32], start_rate=0.52, near=far)
+    assert "near a seed" not in p.search.method and p.check.defect <= 1e-6
+    assert np.all(np.abs(p.intermediate) <= 3.0)
 
 
 def test_finalists_in_rounds_give_the_plan_of_all_at_once(planar_2r, monkeypatch):

@@ -816,11 +816,11 @@ class LandingController:
                     return self._take_ahead(early, t_end, index)
                 if not t_ahead + cfg.wait_margin < t_wait:
                     return False
-        # From the measured state: near the plan made ahead when the measured state was off
-        # its prediction (the optimum moved a little); the whole search when the plan made
-        # ahead was within tolerance but longer than the motion (a poor optimum to move off).
-        seed = ahead[0] if ahead is not None and not np.isfinite(t_ahead) else None
-        new, wall = self._replan(theta, rate, active=cur.intermediate, near=seed)
+        # From the measured state, near the plan made ahead when there is one. (When it was
+        # within tolerance but longer than the motion, the whole search instead would find
+        # other optima at about 3x the time; measured: the same landings, bench_closed_loop.)
+        new, wall = self._replan(theta, rate, active=cur.intermediate,
+                                 near=ahead[0] if ahead is not None else None)
         t_c = cfg.latency + new.durations.total if new is not None else np.inf
         if ahead is not None and t_ahead <= t_c:
             self.replans.append(Replan(t, "swing c", wall, t_c, False, cfg.latency))

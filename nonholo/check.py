@@ -138,7 +138,7 @@ def verify(plan: Plan, rate: float = REPLAY_RATE, sensitivity: bool = True) -> C
     closed loop needs, e.g. a closed loop's re-plans): ``final_error``, ``final_rate``,
     ``amplification`` and ``replay_error`` are NaN."""
     r = plan.robot
-    n, P = r.n, 2 * r.n
+    n = r.n
     bounds = _segments(plan)
     t0, t1 = bounds[:-1], bounds[1:]
     K = t0.size
@@ -149,17 +149,32 @@ def verify(plan: Plan, rate: float = REPLAY_RATE, sensitivity: bool = True) -> C
     smp, residual = plan.sample_with_residual(times.ravel())
     exact = smp.tau.reshape(times.shape + (n,))
     closest = closest_along(plan)
-    if not sensitivity:
+    nan = float("nan")
+    if sensitivity:
+        d_exact, sens = _sensitivity(plan, x_plan, t0, t1, times, exact, rate)
+    else:  # the plan's torques alone, no transition matrices
         h = ((t1 - t0) / SEGMENT_STEPS)[:, None]
         d_exact = _rk4(r, x_plan[:-1], h, exact) - x_plan[1:]
-        nan = float("nan")
-        return Check(residual_max=float(np.abs(residual).max()),
-                     defect=float(np.abs(d_exact[:, :n]).max()),
-                     defect_rate=float(np.abs(d_exact[:, n:]).max()),
-                     final_error=nan, final_rate=nan, amplification=nan,
-                     replay_rate=float(rate), replay_error=nan, segments=int(K),
-                     clearance=closest.distance if closest else nan,
-                     clearance_pair=closest.pair if closest else "")
+        sens = dict(final_error=nan, final_rate=nan, amplification=nan, replay_error=nan)
+    return Check(
+        residual_max=float(np.abs(residual).max()),
+        defect=float(np.abs(d_exact[:, :n]).max()),
+        defect_rate=float(np.abs(d_exact[:, n:]).max()),
+        replay_rate=float(rate),
+        segments=int(K),
+        clearance=closest.distance if closest else nan,
+        clearance_pair=closest.pair if closest else "",
+        **sens,
+    )
+
+
+def _sensitivity(plan: Plan, x_plan: np.ndarray, t0: np.ndarray, t1: np.ndarray,
+                 times: np.ndarray, exact: np.ndarray, rate: float
+                 ) -> tuple[np.ndarray, dict[str, float]]:
+    """The segments' defects with the plan's torques (K, 2n), and the sensitivity fields of
+    :class:`~nonholo.results.Check` (see :func:`verify`)."""
+    r = plan.robot
+    n, P, K = r.n, 2 * r.n, t0.size
     sampled = _file_torques(plan, times.ravel(), rate).reshape(times.shape + (n,))
     # Exactness: every segment from the plan's state, with the plan's and the file's torques.
     h = np.tile((t1 - t0) / SEGMENT_STEPS, 2)[:, None]
@@ -179,20 +194,13 @@ def verify(plan: Plan, rate: float = REPLAY_RATE, sensitivity: bool = True) -> C
         e_exact = phi[k] @ e_exact + d_exact[k]
         e_file = phi[k] @ e_file + d_file[k]
         total = phi[k] @ total
-    return Check(
-        residual_max=float(np.abs(residual).max()),
-        defect=float(np.abs(d_exact[:, :n]).max()),
-        defect_rate=float(np.abs(d_exact[:, n:]).max()),
+    return d_exact, dict(
         # Where a replay ends against the goal: the plan's own end (the goal for an exact plan;
         # a polished motion's integration ends within its landing error) plus the drift.
         final_error=float(np.abs(x_plan[-1, :n] + e_exact[:n] - plan.goal_unwrapped).max()),
         final_rate=float(np.abs(x_plan[-1, n:] + e_exact[n:]).max()),
         amplification=float(np.linalg.norm(total, 2)) if np.isfinite(total).all() else np.inf,
-        replay_rate=float(rate),
         replay_error=float(np.abs(x_plan[-1, :n] + e_file[:n] - plan.goal_unwrapped).max()),
-        segments=int(K),
-        clearance=closest.distance if closest else float("nan"),
-        clearance_pair=closest.pair if closest else "",
     )
 
 

@@ -781,13 +781,14 @@ def polish_plan(plan: Plan, options: PolishOptions | None = None, replay_rate: f
     reasons: list[str] = []
     status = ""  # IPOPT's, of the best motion (or of the first solve when none passes)
     its = 0
-    # Every start solved first; then their motions checked shortest first, and no further
-    # than the shortest that passes (a check costs about a third of a solve).
+
     def stopped(start: _Start, st: str, it: int) -> None:
         tries.append((start.label, float("nan"), st))
         reasons.append(f"IPOPT stopped with '{st}' after {it} iterations from the "
                        f"{start.label}")
 
+    # Every start solved first; then their motions checked shortest first, and no further
+    # than the shortest that passes (a check costs about a third of a solve).
     solved: list[tuple[float, int, _Start, _Solution, _Bounds, str, int]] = []
     for n, start in enumerate(starts):
         sol, bounds, st, it = _solve(plan, start, options, dyn)

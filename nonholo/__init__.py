@@ -58,7 +58,7 @@ _EXPORTS = {
 
 #: The package's modules (``nonholo.check`` and the like work without importing them first).
 _MODULES = frozenset({
-    "check", "cli", "collision", "connection", "constants", "constraints", "errors", "feedback",
+    "check", "cli", "collision", "connection", "constants", "constraints", "errors", "estimate", "feedback",
     "identify", "integrate", "maps", "mjcf", "model", "output", "planfile", "planner", "plots", "polish", "problem",
     "profiles", "replay", "results", "robots", "robust", "search", "simulate", "swing",
     "trajectory", "turning", "viewer"})

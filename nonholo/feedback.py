@@ -34,12 +34,14 @@ joints servoed on θ_a(t)).
 from __future__ import annotations
 
 import dataclasses
+from collections import deque
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from .errors import InputError
+from .estimate import AngleHistory, Observer, window
 from .integrate import PassivePath, QuinticSpline, _as_batch, integrate_swing
 from .model import UnderactuatedRobot
 from .constants import TWO_PI
@@ -449,6 +451,9 @@ class Landing:
         identify: Identify the inertial parameters from the swings before Swing B
             (:class:`~nonholo.identify.InertialFit`) and go on with the identified model.
         passive_weight, ridge: The fit's settings (see :class:`~nonholo.identify.InertialFit`).
+            None: 100 with exact angles, 1 with a ``resolution`` (fitted angles' noise in a
+            heavily weighted passive row biases the fit towards zero inertia: a link's
+            first moment 25 % low at 100 on the paper's arm with a 16-bit encoder, 0.4 % at 1).
         kappa_tolerance: Waiting for θ_pB is allowed while the κ_B it implies is within this
             multiple of Swing B's bound (1: the limits hold).
         limit_margin: The re-plans plan with every per-joint limit (acceleration, velocity,
@@ -473,6 +478,16 @@ class Landing:
         ahead_tolerance: See ``lookahead``.
         max_corrections: Corrective motions after Swing B (the arm not landed), at most ...
         max_correction_time: ... each at most this long, s.
+        resolution: Resolution of the angle measurements, rad (an encoder's step). With
+            r > 0 the loop does not trust measured rates (differenced quantised angles are
+            off by up to r / period): it fits the measured angles (:mod:`nonholo.estimate`)
+            over a window W sized for a rate deviation of ``0.1 × rate_tolerance``. Its
+            decisions at a swing's end wait W into the free rotation and take the passive
+            state from a line through it; the free rotation and the rest after Swing B run
+            on such lines; the prediction of a swing's end and the identification take the
+            centred cubic fit (half-width W, W late). None: the simulation's encoder
+            resolution (:func:`~nonholo.simulate.simulate`), 0 elsewhere; 0: the measured
+            rates as they come.
     """
 
     tolerance: float = 5e-3
@@ -482,7 +497,7 @@ class Landing:
     uncertainty: Uncertainty | None = Uncertainty()
     robust_factor: float = 1.5
     identify: bool = True
-    passive_weight: float = 100.0
+    passive_weight: float | None = None
     ridge: float = 1e-6
     kappa_tolerance: float = 1.0
     limit_margin: float = 0.1
@@ -493,9 +508,15 @@ class Landing:
     ahead_tolerance: float = 0.02
     max_corrections: int = 2
     max_correction_time: float = 10.0
+    resolution: float | None = None
 
     def __post_init__(self) -> None:
-        for name in ("tolerance", "rate_tolerance", "start_tolerance", "passive_weight",
+        if self.passive_weight is not None and not (
+                isinstance(self.passive_weight, (int, float)) and np.isfinite(self.passive_weight)
+                and self.passive_weight > 0):
+            raise InputError(f"Landing.passive_weight must be a positive number or None, got "
+                             f"{self.passive_weight!r}")
+        for name in ("tolerance", "rate_tolerance", "start_tolerance",
                      "kappa_tolerance", "max_correction_time", "robust_factor"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
@@ -510,6 +531,11 @@ class Landing:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v >= 0):
                 raise InputError(f"Landing.{name} must be a non-negative number, got {v!r}")
+        if self.resolution is not None and not (
+                isinstance(self.resolution, (int, float)) and np.isfinite(self.resolution)
+                and self.resolution >= 0):
+            raise InputError(f"Landing.resolution must be a non-negative number (rad) or None, "
+                             f"got {self.resolution!r}")
         for name in ("max_swing_c", "max_corrections"):
             v = getattr(self, name)
             if not (isinstance(v, int) and v >= 0):
@@ -521,10 +547,20 @@ class Landing:
 SETTLED = 0.1
 SETTLE_TIME = 0.25
 
+#: The identification's passive row weight with exact angles, and with fitted ones.
+PASSIVE_WEIGHT = 100.0
+PASSIVE_WEIGHT_FITTED = 1.0
+
 #: Kinds of :class:`Replan`.
 REPLAN_KINDS = ("start", "identified", "swing c ahead", "swing c", "correction")
 #: Time step of the prediction of a swing's end state (s, RK4).
 PREDICT_STEP = 0.01
+#: With a measurement resolution: the window's rate deviation, a fraction of the rate
+#: tolerance, and the longest span of a line through a holding phase's angles (s).
+RATE_SIGMA = 0.1
+LINE_SPAN = 1.0
+#: ... and the half-width of the centred (quintic) fits, a multiple of that window.
+CENTRED_SPAN = 1.5
 
 
 @dataclass(frozen=True)
@@ -601,7 +637,10 @@ class LandingController:
         self.wrap = plan.wraps
         self.replans: list[Replan] = []
         cfg = self.settings
-        self.fit = (InertialFit(plan.robot, ridge=cfg.ridge, passive_weight=cfg.passive_weight)
+        weight = cfg.passive_weight
+        if weight is None:
+            weight = PASSIVE_WEIGHT_FITTED if (cfg.resolution or 0.0) > 0 else PASSIVE_WEIGHT
+        self.fit = (InertialFit(plan.robot, ridge=cfg.ridge, passive_weight=weight)
                     if cfg.identify else None)
         self.inner = Controller(plan, _law(plan), self.gains)
         self.t0 = 0.0
@@ -616,6 +655,17 @@ class LandingController:
         #: index), and the swing it was planned in.
         self._ahead: tuple[Plan, float, float, float, int] | None = None
         self._ahead_of: _SwingRun | None = None
+        #: With a measurement resolution: the angles' history, its line window and centred
+        #: half-width (s, set at the first sample from the control period), when the current phase began, when the
+        #: decision of a swing's end is due, and the torques of the recent samples in swings
+        #: (t, τ, start of their run of samples) waiting for the centred fit of their instant.
+        self._history: AngleHistory | None = None
+        self._window = self._half = 0.0
+        self._phase_at = 0.0
+        self._phase_was: Phase | None = None
+        self._decide_at: float | None = None
+        self._torques: deque[tuple[float, np.ndarray, float]] = deque()
+        self._observer: Observer | None = None
 
     # The state the simulation records, from the swing in progress.
     @property
@@ -772,7 +822,13 @@ class LandingController:
         cfg, cur = self.settings, self.inner.plan
         began = time.perf_counter()
         on_model, kb_max = self._identified()
-        theta_p, rate, left = self._predict_end(t, theta, dtheta)
+        t_meas = t
+        if self._history is not None:  # the centred fit, W late: unbiased rates
+            fit = self._history.centred(self._half)
+            if fit is not None:
+                t_meas, theta, dtheta = fit[0], fit[1], fit[2]
+        theta_p, rate, left = self._predict_end(t_meas, theta, dtheta)
+        left -= t - t_meas
         wait, t_wait = self._wait(on_model, kb_max, theta_p, rate)
         if np.isfinite(t_wait) and wait <= cfg.wait_margin:
             return
@@ -845,6 +901,12 @@ class LandingController:
         r, cfg = self.robot, self.settings
         if self._b_done is None:
             self._b_done = t
+        if self._history is not None:  # a line through the window's angles
+            if t - self._b_done < self._window:
+                return False
+            line = self._history.line(t - self._window)
+            if line is not None:
+                theta, dtheta = line
         if (float(np.abs(dtheta[r.a]).max()) > SETTLED * cfg.rate_tolerance
                 and t - self._b_done < SETTLE_TIME):
             return False  # the active joints still come to rest: judge the settled state
@@ -899,7 +961,24 @@ class LandingController:
         if not self._started:
             self._started = True
             self._at_start(t, theta, dtheta)
-        if self.fit is not None and self._prev is not None:
+            res = self.settings.resolution or 0.0
+            if res > 0 and hold > 0:
+                w = window(res, hold, RATE_SIGMA * self.settings.rate_tolerance)
+                # Whole samples: the fits are centred on one.
+                self._window = hold * max(1, round(w / hold))
+                self._half = hold * max(3, round(CENTRED_SPAN * w / hold))
+                self._history = AngleHistory(theta.size, int(np.ceil(
+                    max(LINE_SPAN, 2.0 * self._half) / hold)) + 2)
+        smooth = self._history is not None
+        if smooth:  # the angles alone: the observer's state, lines and fits of the angles
+            self._history.push(t, theta)
+            if self._observer is None:
+                self._observer = Observer(theta, dtheta)
+            else:
+                self._observer.correct(theta, hold)
+            theta, dtheta = self._smoothed(t, self._observer.theta.copy(),
+                                           self._observer.dtheta.copy(), hold)
+        elif self.fit is not None and self._prev is not None:
             tp, qp, dqp, taup = self._prev
             self.fit.add_interval(qp, dqp, theta, dtheta, taup, t - tp)
         self._maybe_ahead(t, theta, dtheta)
@@ -908,12 +987,63 @@ class LandingController:
         tau = self.inner.command(t - self.t0, theta, dtheta, hold)
         swapped = False
         if before == Phase.SWING_A and self.inner.phase == Phase.FREE:
-            swapped = self._after_swing(t, theta, dtheta)
+            if smooth:  # decided on a line through the free rotation's first window
+                self._decide_at = t + self._window
+            else:
+                swapped = self._after_swing(t, theta, dtheta)
+        elif self._decide_at is not None and t >= self._decide_at - 1e-9:
+            self._decide_at = None
+            if self.inner.phase == Phase.FREE:  # (not when Swing B began meanwhile)
+                swapped = self._after_swing(t, theta, dtheta)
         elif self.inner.finished and not self.done:
             swapped = self._after_b(t, theta, dtheta)
         if swapped:  # the new plan's own law from this very sample (it holds its start)
             self._waiting = t < self.t0
             tau = self.inner.command(t - self.t0, theta, dtheta, hold)
         recording = self.fit is not None and self.inner.phase == Phase.SWING_A
-        self._prev = (t, theta.copy(), dtheta.copy(), tau.copy()) if recording else None
+        if smooth:
+            obs = self._observer
+            obs.predict(self.robot.forward_dynamics(obs.theta, obs.dtheta, tau), hold)
+            if recording and not self._waiting:  # (the swing's motion, not its wait)
+                last = self._torques[-1] if self._torques else None
+                since = last[2] if last is not None and last[0] >= t - 1.5 * hold else t
+                self._torques.append((t, tau.copy(), since))
+        else:
+            self._prev = (t, theta.copy(), dtheta.copy(), tau.copy()) if recording else None
         return tau
+
+    def _smoothed(self, t: float, theta: np.ndarray, dtheta: np.ndarray, hold: float
+                  ) -> tuple[np.ndarray, np.ndarray]:
+        """With a measurement resolution: the state the loop runs on at ``t`` (the passive
+        joint's from a line through the phase's angles in the free rotation and a re-plan's
+        wait; the rest as measured), and the identification's rows from the centred fit of
+        the samples W back."""
+        hist = self._history
+        assert hist is not None
+        phase = self.inner.phase
+        if phase != self._phase_was:
+            self._phase_was, self._phase_at = phase, t
+        if phase == Phase.FREE or t < self.t0:
+            # The passive joint turns at a constant rate while the active joints hold (their
+            # own servo keeps the measured rates: its transients are not lines).
+            line = hist.line(max(self._phase_at, t - LINE_SPAN))
+            if line is not None:
+                p = self.robot.p
+                theta, dtheta = theta.copy(), dtheta.copy()
+                theta[p], dtheta[p] = line[0][p], line[1][p]
+        # A row W back, when its whole window lies in one swing (a fit across a swing's
+        # start or end, where the jerk jumps, would be biased): the last sample's torque
+        # was recorded, in a run of recorded samples that began at least 2 W back.
+        w, rows = self._half, self._torques
+        if self.fit is not None and rows and rows[-1][0] >= t - 1.5 * hold:
+            t_row = t - w
+            while rows and rows[0][0] < t_row - 1e-9:
+                rows.popleft()
+            if rows and abs(rows[0][0] - t_row) < 1e-9 and rows[0][2] <= t_row - w + 1e-9:
+                fit = hist.centred(w, shift=0.5 * hold)
+                if fit is not None:
+                    _, tau, _ = rows.popleft()
+                    q, dq, ddq = fit[1], fit[2], fit[3]
+                    self.fit.add_interval(q, dq - 0.5 * hold * ddq, q,
+                                          dq + 0.5 * hold * ddq, tau, hold)
+        return theta, dtheta

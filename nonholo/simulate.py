@@ -8,12 +8,15 @@ encoder quantisation. The open-loop replay of a plan's torques is
 
 from __future__ import annotations
 
+import dataclasses
+
 from dataclasses import dataclass
 
 import numpy as np
 
 from .constants import TWO_PI
 from .errors import InputError
+from .estimate import Observer
 from .feedback import Controller, Gains, Landing, LandingController, Replan
 from .model import perturbed
 from .replay import simulate_open_loop, torque_splines
@@ -84,9 +87,6 @@ class Simulation:
 CONTROLLERS = ("landing", "feedback", "feedforward")
 
 
-#: Gain α of the velocity observer (per control period): its time constant is about
-#: period / α.
-OBSERVER_ALPHA = 0.2
 #: The velocity estimates with an encoder.
 VELOCITY_ESTIMATES = ("observer", "difference")
 
@@ -123,12 +123,15 @@ def simulate(
         mass_error, inertia_error: See :func:`perturbed`.
         torque_noise: Standard deviation of Gaussian noise on each active torque, N m.
         encoder_resolution: Angles are measured to this resolution (rad; 0: exact), and
-            velocities estimated from them (``velocity``).
+            velocities estimated from them (``velocity``). The landing controller is told it
+            (``Landing.resolution`` None): it then runs on the angles alone (its own fits
+            and observer, :mod:`nonholo.estimate`), and the velocity estimate serves the
+            paper's controllers.
         velocity: How, with an encoder: ``"difference"`` (default: low-passed differences of
-            measured angles, 5 ms) or ``"observer"`` (a model-based α-β observer: the angles
-            and rates predicted over each period by the controller's model under the applied
-            torques, corrected by the measured angles with gains :data:`OBSERVER_ALPHA`,
-            β = α² / (2 − α)).
+            measured angles, 5 ms) or ``"observer"`` (a model-based α-β observer,
+            :class:`~nonholo.estimate.Observer`: the angles and rates predicted over each
+            period by the nominal model under the applied torques, corrected by the measured
+            angles).
         period: Control period, s (zero-order hold), 1 kHz by default.
         settle: Time simulated after the controller finished, s.
         max_time: Stop here at the latest (default: 3× the plan's total + 5 s).
@@ -149,7 +152,11 @@ def simulate(
         if start_phase != "a":
             raise InputError("the landing controller starts from the plan's start: use "
                              "start_phase='a' (or the feedback controller for Fig. 7)")
-        ctrl = LandingController(plan, gains, landing)
+        settings = landing if landing is not None else Landing()
+        if isinstance(settings, Landing) and settings.resolution is None:
+            # The controller knows its encoder: it fits the angles instead of trusting rates.
+            settings = dataclasses.replace(settings, resolution=float(encoder_resolution))
+        ctrl = LandingController(plan, gains, settings)
     else:
         ctrl = Controller(plan, controller, gains, start_phase)
     rng = np.random.default_rng(seed)
@@ -172,8 +179,7 @@ def simulate(
     meas_prev = None
     vel_est = dtheta.copy()
     alpha = period / (0.005 + period)
-    obs_q, obs_v = theta.copy(), dtheta.copy()  # the observer's state
-    a_obs, b_obs = OBSERVER_ALPHA, OBSERVER_ALPHA**2 / (2.0 - OBSERVER_ALPHA)
+    observer = Observer(theta, dtheta)
     rows_t, rows_q, rows_dq, rows_ddq, rows_tau = [], [], [], [], []
     rows_e, rows_de, rows_law, rows_phase = [], [], [], []
     t, finished_at = 0.0, None
@@ -183,10 +189,8 @@ def simulate(
             meas = encoder_resolution * np.round(theta / encoder_resolution)
             if velocity == "observer":
                 if k > 0:
-                    r = meas - obs_q
-                    obs_q = obs_q + a_obs * r
-                    obs_v = obs_v + (b_obs / period) * r
-                th_m, dth_m = obs_q.copy(), obs_v.copy()
+                    observer.correct(meas, period)
+                th_m, dth_m = observer.theta.copy(), observer.dtheta.copy()
             else:
                 if meas_prev is not None:
                     vel_est = (1 - alpha) * vel_est + alpha * (meas - meas_prev) / period
@@ -196,9 +200,8 @@ def simulate(
             th_m, dth_m = theta, dtheta
         tau = ctrl.command(t, th_m, dth_m, hold=period)
         if encoder_resolution > 0 and velocity == "observer":  # predicted to the next sample
-            a_hat = model_robot.forward_dynamics(obs_q, obs_v, tau)
-            obs_q = obs_q + period * obs_v + 0.5 * period**2 * a_hat
-            obs_v = obs_v + period * a_hat
+            observer.predict(model_robot.forward_dynamics(observer.theta, observer.dtheta, tau),
+                             period)
         if torque_noise > 0:
             tau[model_robot.a] += rng.normal(scale=torque_noise, size=model_robot.a.size)
         dd = accel(theta, dtheta, tau)

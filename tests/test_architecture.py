@@ -32,7 +32,7 @@ PACKAGE_DIR = Path(nonholo.__file__).resolve().parent
 
 #: The layers, bottom first: a module may import only modules strictly earlier in the list.
 LAYERS = [
-    "constants", "errors", "model", "robots", "identify", "profiles", "swing", "integrate",
+    "constants", "errors", "estimate", "model", "robots", "identify", "profiles", "swing", "integrate",
     "constraints", "collision", "connection", "problem", "search", "turning", "robust", "results", "replay",
     "check", "polish",
     "planner", "feedback", "simulate", "output", "planfile", "mjcf", "trajectory", "maps", "plots",

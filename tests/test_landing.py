@@ -48,6 +48,21 @@ def test_landing_lands_where_sec4_does_not(arm, goal, mass, start):
     assert paper.final_error > 10 * sim.final_error
 
 
+@pytest.mark.parametrize("goal, mass, start", CASES[:2])
+def test_fitting_exact_angles_lands_as_the_measured_rates_do(arm, goal, mass, start):
+    """Told a resolution while the angles are exact, the controller decides on lines and
+    centred fits of them (a window late) instead of the measured rates: it still lands, as
+    close as the measured rates' run."""
+    plan = nonholo.plan(arm, [0, 0], goal)
+    fitted = simulate(plan, mass_error=mass, passive_error=start,
+                      landing=Landing(resolution=TWO_PI / 2**16))
+    assert landed(fitted, plan), (fitted.final_error, fitted.final_rate, fitted.finished_at)
+    with pytest.raises(nonholo.InputError, match="resolution"):
+        Landing(resolution=-1e-4)
+    with pytest.raises(nonholo.InputError, match="resolution"):
+        Landing(resolution=float("nan"))
+
+
 def test_replans_are_reported_with_their_wall_times(arm):
     plan = nonholo.plan(arm, [0, 0], (1.07, -0.93))
     sim = simulate(plan, mass_error=0.05, passive_error=0.05)
@@ -228,15 +243,17 @@ def test_swing_c_is_planned_ahead_from_the_predicted_end_state(arm, monkeypatch)
         Landing(lookahead=-0.1)
 
 
-def test_a_velocity_observer_keeps_a_coarse_encoder_from_ruining_the_landing(arm):
-    """A 16-bit encoder: differenced angles give rates so noisy that the identification and
-    the landing fail (over a radian off); the model-based observer keeps the error to about
-    a centiradian."""
+def test_fits_of_a_coarse_encoders_angles_keep_the_landing(arm):
+    """A 16-bit encoder: taken as they come, the differenced angles' rates (off by up to
+    0.1 rad/s) ruin the identification and the landing (a radian off). The controller told the
+    resolution (the default in a simulation with an encoder) fits the angles instead, and
+    lands within 5 mrad at rest, with either velocity estimate."""
     plan = nonholo.plan(arm, [0, 0], (1.07, -0.93))
     kw = dict(mass_error=0.05, passive_error=0.05, encoder_resolution=TWO_PI / 2**16)
-    diff = simulate(plan, velocity="difference", **kw)
-    obs = simulate(plan, velocity="observer", **kw)
-    assert diff.final_error > 0.5
-    assert obs.final_error < 0.02 and obs.final_error < diff.final_error / 20
+    raw = simulate(plan, velocity="difference", landing=Landing(resolution=0.0), **kw)
+    assert raw.final_error > 0.5
+    for velocity in ("difference", "observer"):
+        sim = simulate(plan, velocity=velocity, **kw)
+        assert sim.final_error <= TOL and sim.final_rate <= TOL, velocity
     with pytest.raises(nonholo.InputError, match="velocity estimate"):
         simulate(plan, velocity="kalman", **kw)

@@ -136,7 +136,7 @@ def _pct(k: int, n: int) -> str:
     return f"{100.0 * k / n:5.1f} %" if n else "   -  "
 
 
-def _table(runs: list[Run]) -> None:
+def _table(runs: list[Run], laws: tuple[str, ...] = LAWS) -> None:
     groups = list(dict.fromkeys(r.group for r in runs))
     head = (f"{'cases':<22}{'controller':<13}{'runs':>5}{'landed':>9}"
             f"{'landed, wall in motion':>24}{'landed, wall':>14}"
@@ -145,7 +145,7 @@ def _table(runs: list[Run]) -> None:
     print(head)
     print("-" * len(head))
     for g in groups:
-        for law in LAWS:
+        for law in laws:
             rs = [r for r in runs if r.group == g and r.law == law]
             if not rs:
                 continue

@@ -289,10 +289,11 @@ def build_parser() -> argparse.ArgumentParser:
     sm.add_argument("--torque-noise", type=float, default=0.0, metavar="NM",
                     help="standard deviation of Gaussian noise on each active torque, N m")
     sm.add_argument("--encoder", type=float, default=0.0, metavar="RAD",
-                    help="encoder resolution, rad (default 0: exact measurement)")
+                    help="encoder resolution, rad (default 0: exact measurement); the landing "
+                         "controller then runs on the measured angles alone")
     sm.add_argument("--velocity", choices=("difference", "observer"), default="difference",
-                    help="with --encoder, velocities from low-passed differences (default) or "
-                         "a model-based observer")
+                    help="with --encoder, the rates handed to the controller: low-passed "
+                         "differences (default) or a nominal-model observer")
     sm.add_argument("--period", type=float, default=1e-3, metavar="S",
                     help="control period, s, zero-order hold (default 0.001: 1 kHz)")
     sm.add_argument("--json", action="store_true", help="print one JSON object")

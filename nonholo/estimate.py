@@ -29,7 +29,7 @@ from .errors import InputError
 #: Windows are at least this many samples, and at most this long (s).
 MIN_SAMPLES = 4
 MAX_WINDOW = 0.5
-#: The observer's gain α (β = α² / (2 − α), the critically damped α-β pair).
+#: The observer's gain α (β = α² / (2 − α): the Benedict–Bordner pair).
 OBSERVER_ALPHA = 0.2
 #: The centred fit's polynomial: odd (the symmetric window decouples its odd and even terms),
 #: quintic (a cubic's acceleration is biased by the quartic term over the windows a 16-bit
@@ -95,6 +95,9 @@ class AngleHistory:
         """(t, θ, θ̇, θ̈) at t = t_c + ``shift`` (s), t_c the latest sample's time − ``half``
         (s), from a polynomial of odd ``degree`` through the samples within ``half`` of t_c;
         None until that span is covered."""
+        if not (half > 0 and degree % 2 == 1):
+            raise InputError(f"centred: half must be positive and degree odd, got {half!r}, "
+                             f"{degree!r}")
         if self._size < max(MIN_SAMPLES, degree + 2):
             return None
         t, q = self._last(self._size)

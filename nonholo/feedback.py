@@ -262,13 +262,15 @@ class Controller:
             prof, L = run.swing.profile, run.path.length
             _, df0, _ = prof.at(run.path.s_of_x(run.x0))
             _, df, ddf = prof.at(s)
-            scale = run.v0 / (L * df0)  # √c: the time-scaling factor Eq. 28 runs at
             self.code = LAW_EQ28
             left = L - x
-            if self._period > 0 and xd > 0 and left < 2.0 * xd * self._period:
+            if (self._period > 0 and xd > 0 and left < 2.0 * xd * self._period) or not df0 > 0:
                 # Last samples of the swing: brake to rest exactly at its end, so that a
                 # sampled controller does not overrun it with the speed of its last sample.
+                # (Also a hand-over where the profile's rate vanishes, at its very end: Eq. 28
+                # has no time scale there.)
                 return float(-xd**2 / (2.0 * max(left, 1e-12))), x, xd
+            scale = run.v0 / (L * df0)  # √c: the time-scaling factor Eq. 28 runs at
             eq28 = scale**2 * L * ddf
             return float(eq28 + g.k_s * (scale * L * df - xd)), x, xd
         ff = self._time_law(run, t, x, xd)
@@ -483,9 +485,14 @@ class Landing:
             off by up to r / period): it fits the measured angles (:mod:`nonholo.estimate`)
             over a window W sized for a rate deviation of ``0.1 × rate_tolerance``. Its
             decisions at a swing's end wait W into the free rotation and take the passive
-            state from a line through it; the free rotation and the rest after Swing B run
-            on such lines; the prediction of a swing's end and the identification take the
-            centred cubic fit (half-width W, W late). None: the simulation's encoder
+            state from a line through it (at most ``latency`` into it); the free rotation
+            and a re-plan's wait take the passive joint's state from such lines, the landed
+            check after Swing B a line through the last W; the swings run on the
+            controller's own α-β observer (:class:`~nonholo.estimate.Observer`, on its
+            identified model, from the first sample's measured rates); the prediction of a
+            swing's end and the identification take centred quintic fits (half-width
+            max(1.5 W, 50 ms), that late). Angles continuous (not wrapped). Needs the
+            control period (``command(..., hold=period)``). None: the simulation's encoder
             resolution (:func:`~nonholo.simulate.simulate`), 0 elsewhere; 0: the measured
             rates as they come.
     """
@@ -512,7 +519,8 @@ class Landing:
 
     def __post_init__(self) -> None:
         if self.passive_weight is not None and not (
-                isinstance(self.passive_weight, (int, float)) and np.isfinite(self.passive_weight)
+                isinstance(self.passive_weight, (int, float))
+                and not isinstance(self.passive_weight, bool) and np.isfinite(self.passive_weight)
                 and self.passive_weight > 0):
             raise InputError(f"Landing.passive_weight must be a positive number or None, got "
                              f"{self.passive_weight!r}")
@@ -532,7 +540,8 @@ class Landing:
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v >= 0):
                 raise InputError(f"Landing.{name} must be a non-negative number, got {v!r}")
         if self.resolution is not None and not (
-                isinstance(self.resolution, (int, float)) and np.isfinite(self.resolution)
+                isinstance(self.resolution, (int, float)) and not isinstance(self.resolution, bool)
+                and np.isfinite(self.resolution)
                 and self.resolution >= 0):
             raise InputError(f"Landing.resolution must be a non-negative number (rad) or None, "
                              f"got {self.resolution!r}")
@@ -559,8 +568,11 @@ PREDICT_STEP = 0.01
 #: tolerance, and the longest span of a line through a holding phase's angles (s).
 RATE_SIGMA = 0.1
 LINE_SPAN = 1.0
-#: ... and the half-width of the centred (quintic) fits, a multiple of that window.
+#: ... and the half-width of the centred (quintic) fits: a multiple of that window, and at
+#: least CENTRED_MIN (s; the acceleration's noise grows as the window shrinks, faster than
+#: the resolution: finer encoders would get noisier rows).
 CENTRED_SPAN = 1.5
+CENTRED_MIN = 0.05
 
 
 @dataclass(frozen=True)
@@ -568,7 +580,8 @@ class Replan:
     """One re-plan of the landing controller.
 
     Attributes:
-        t: When the state it starts from was measured, s (simulation time).
+        t: When it was made, s (simulation time): the sample whose measurement it starts
+            from (with a ``Landing.resolution``, from fits of the samples up to then).
         kind: ``"start"`` (from the measured start), ``"identified"`` (the identification
             at the end of a swing and Swing B re-integrated on the identified model: the wait
             for θ_pB), ``"swing c ahead"`` (a plan from the turning passive joint, made
@@ -656,9 +669,10 @@ class LandingController:
         self._ahead: tuple[Plan, float, float, float, int] | None = None
         self._ahead_of: _SwingRun | None = None
         #: With a measurement resolution: the angles' history, its line window and centred
-        #: half-width (s, set at the first sample from the control period), when the current phase began, when the
-        #: decision of a swing's end is due, and the torques of the recent samples in swings
-        #: (t, τ, start of their run of samples) waiting for the centred fit of their instant.
+        #: half-width (s, set at the first sample from the control period), when the line
+        #: of the current phase begins, when the decision of a swing's end is due, and the
+        #: torques of the recent samples in swings (t, τ, start of their run of samples)
+        #: waiting for the centred fit of their instant.
         self._history: AngleHistory | None = None
         self._window = self._half = 0.0
         self._phase_at = 0.0
@@ -730,6 +744,7 @@ class LandingController:
 
     def _use(self, plan: Plan, t0: float) -> None:
         """Run ``plan`` from (controller time) ``t0`` on; it holds its start until then."""
+        self._torques.clear()  # rows of the swings before: their fits are made or lost
         self.inner = Controller(plan, _law(plan), self.gains)
         self.t0 = float(t0)
 
@@ -962,11 +977,14 @@ class LandingController:
             self._started = True
             self._at_start(t, theta, dtheta)
             res = self.settings.resolution or 0.0
-            if res > 0 and hold > 0:
+            if res > 0 and not hold > 0:
+                raise InputError("Landing.resolution needs the control period: call "
+                                 "command(t, theta, dtheta, hold=period)")
+            if res > 0:
                 w = window(res, hold, RATE_SIGMA * self.settings.rate_tolerance)
                 # Whole samples: the fits are centred on one.
                 self._window = hold * max(1, round(w / hold))
-                self._half = hold * max(3, round(CENTRED_SPAN * w / hold))
+                self._half = hold * max(3, round(max(CENTRED_SPAN * w, CENTRED_MIN) / hold))
                 self._history = AngleHistory(theta.size, int(np.ceil(
                     max(LINE_SPAN, 2.0 * self._half) / hold)) + 2)
         smooth = self._history is not None
@@ -987,14 +1005,18 @@ class LandingController:
         tau = self.inner.command(t - self.t0, theta, dtheta, hold)
         swapped = False
         if before == Phase.SWING_A and self.inner.phase == Phase.FREE:
-            if smooth:  # decided on a line through the free rotation's first window
-                self._decide_at = t + self._window
+            if smooth:  # decided on a line through the free rotation's first window, before
+                # a plan made ahead would start (latency after the swing's end)
+                self._decide_at = t + min(self._window,
+                                          max(0.0, self.settings.latency - hold))
             else:
                 swapped = self._after_swing(t, theta, dtheta)
         elif self._decide_at is not None and t >= self._decide_at - 1e-9:
             self._decide_at = None
-            if self.inner.phase == Phase.FREE:  # (not when Swing B began meanwhile)
+            if self.inner.phase == Phase.FREE:
                 swapped = self._after_swing(t, theta, dtheta)
+            else:  # Swing B began meanwhile (its passage came within the window)
+                self._ahead = None
         elif self.inner.finished and not self.done:
             swapped = self._after_b(t, theta, dtheta)
         if swapped:  # the new plan's own law from this very sample (it holds its start)
@@ -1016,13 +1038,19 @@ class LandingController:
                   ) -> tuple[np.ndarray, np.ndarray]:
         """With a measurement resolution: the state the loop runs on at ``t`` (the passive
         joint's from a line through the phase's angles in the free rotation and a re-plan's
-        wait; the rest as measured), and the identification's rows from the centred fit of
-        the samples W back."""
+        wait; the rest the observer's), and the identification's rows from the centred fit
+        of the samples ``_half`` back."""
         hist = self._history
         assert hist is not None
         phase = self.inner.phase
         if phase != self._phase_was:
-            self._phase_was, self._phase_at = phase, t
+            # A re-plan's wait goes on with the free rotation's line; after Swing B's rest,
+            # with the last window's (the landed check's).
+            waiting = t < self.t0
+            if not (waiting and self._phase_was == Phase.FREE):
+                self._phase_at = t - self._window if (
+                    waiting and self._phase_was == Phase.REST) else t
+            self._phase_was = phase
         if phase == Phase.FREE or t < self.t0:
             # The passive joint turns at a constant rate while the active joints hold (their
             # own servo keeps the measured rates: its transients are not lines).
@@ -1034,15 +1062,18 @@ class LandingController:
         # A row W back, when its whole window lies in one swing (a fit across a swing's
         # start or end, where the jerk jumps, would be biased): the last sample's torque
         # was recorded, in a run of recorded samples that began at least 2 W back.
+        # The row is the sample nearest t - half, of the latest run (a wait between two runs
+        # may be shorter than the window).
         w, rows = self._half, self._torques
         if self.fit is not None and rows and rows[-1][0] >= t - 1.5 * hold:
             t_row = t - w
-            while rows and rows[0][0] < t_row - 1e-9:
+            while rows and (rows[0][0] < t_row - 0.5 * hold or rows[0][2] != rows[-1][2]):
                 rows.popleft()
-            if rows and abs(rows[0][0] - t_row) < 1e-9 and rows[0][2] <= t_row - w + 1e-9:
-                fit = hist.centred(w, shift=0.5 * hold)
+            if (rows and rows[0][0] <= t_row + 0.5 * hold
+                    and rows[0][2] <= rows[0][0] - w + 0.5 * hold):
+                t_r, tau, _ = rows.popleft()
+                fit = hist.centred(w, shift=t_r - t_row + 0.5 * hold)
                 if fit is not None:
-                    _, tau, _ = rows.popleft()
                     q, dq, ddq = fit[1], fit[2], fit[3]
                     self.fit.add_interval(q, dq - 0.5 * hold * ddq, q,
                                           dq + 0.5 * hold * ddq, tau, hold)

@@ -8,7 +8,7 @@ import pytest
 
 import nonholo
 from nonholo.constants import TWO_PI
-from nonholo.estimate import MAX_WINDOW, MIN_SAMPLES, AngleHistory, window
+from nonholo.estimate import MAX_WINDOW, MIN_SAMPLES, AngleHistory, Observer, window
 
 H = 1e-3  # s, the control period
 RES = TWO_PI / 2**16  # rad, a 16-bit encoder
@@ -69,10 +69,33 @@ def test_fits_average_the_quantisation_as_the_window_formula_says():
 
 
 def test_the_ring_keeps_the_last_samples():
-    hist = filled(lambda t: np.array([5.0 * t]), 500, capacity=50)
+    hist = filled(lambda t: np.array([t * t]), 500, capacity=50)
     assert len(hist) == 50
-    theta, rate = hist.line(-np.inf)  # all it holds: the last 50
-    assert theta[0] == pytest.approx(5.0 * 499 * H) and rate[0] == pytest.approx(5.0)
+    theta, rate = hist.line(-np.inf)  # all it holds: the last 50, t from 0.450 to 0.499 s
+    t = np.arange(450, 500) * H
+    slope, icpt = np.polyfit(t, t * t, 1)
+    assert rate[0] == pytest.approx(slope, rel=1e-9)
+    assert theta[0] == pytest.approx(slope * t[-1] + icpt, rel=1e-9)
+
+
+def test_the_observer_follows_a_motion_from_a_wrong_start_and_through_quantisation():
+    """The α-β observer under the true accelerations: from a rate 0.5 rad/s off it converges;
+    on a 16-bit encoder's angles its rate's noise stays far below a difference's (r / h =
+    0.1 rad/s)."""
+    acc = lambda t: np.array([3.0 * np.sin(2.0 * t)])  # noqa: E731
+    q = lambda t: np.array([-0.75 * np.sin(2.0 * t) + 1.5 * t])  # q(0) = 0, dq(0) = 0
+    dq = lambda t: np.array([-1.5 * np.cos(2.0 * t) + 1.5])
+    obs = Observer(q(0.0), dq(0.0) + 0.5)
+    errs = []
+    for k in range(1, 2000):
+        obs.predict(acc((k - 1) * H), H)
+        obs.correct(RES * np.round(q(k * H) / RES), H)
+        errs.append(float(obs.dtheta[0] - dq(k * H)[0]))
+    errs = np.array(errs)
+    assert abs(errs[0]) < 0.5  # moving towards the truth
+    assert np.abs(errs[500:]).max() < 0.01 and np.std(errs[500:]) < 3e-3
+    with pytest.raises(nonholo.InputError, match="alpha"):
+        Observer(np.zeros(1), np.zeros(1), alpha=1.5)
 
 
 def test_window_clips_and_refuses():
@@ -85,3 +108,7 @@ def test_window_clips_and_refuses():
             window(*bad)
     with pytest.raises(nonholo.InputError, match="capacity"):
         AngleHistory(2, 2)
+    hist = filled(lambda t: np.array([t]), 20)
+    for half, degree in ((0.0, 5), (0.005, 4)):
+        with pytest.raises(nonholo.InputError, match="degree odd"):
+            hist.centred(half, degree=degree)

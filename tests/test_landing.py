@@ -12,7 +12,8 @@ import pytest
 import nonholo
 from nonholo.cli import main
 from nonholo.constants import TWO_PI
-from nonholo.feedback import REPLAN_KINDS, Landing
+from nonholo.estimate import window
+from nonholo.feedback import REPLAN_KINDS, Landing, LandingController
 from nonholo.simulate import simulate
 
 TOL = 5e-3  # rad and rad/s: the bar of a landing
@@ -54,13 +55,43 @@ def test_fitting_exact_angles_lands_as_the_measured_rates_do(arm, goal, mass, st
     centred fits of them (a window late) instead of the measured rates: it still lands, as
     close as the measured rates' run."""
     plan = nonholo.plan(arm, [0, 0], goal)
-    fitted = simulate(plan, mass_error=mass, passive_error=start,
-                      landing=Landing(resolution=TWO_PI / 2**16))
+    kw = dict(mass_error=mass, passive_error=start)
+    fitted = simulate(plan, landing=Landing(resolution=TWO_PI / 2**16), **kw)
     assert landed(fitted, plan), (fitted.final_error, fitted.final_rate, fitted.finished_at)
-    with pytest.raises(nonholo.InputError, match="resolution"):
-        Landing(resolution=-1e-4)
-    with pytest.raises(nonholo.InputError, match="resolution"):
-        Landing(resolution=float("nan"))
+    # The decision at Swing A's (time-based) end waits one window W into the free rotation.
+    measured = simulate(plan, **kw)
+    first = [next(r.t for r in s.replans if r.kind == "identified") for s in (fitted, measured)]
+    w = 1e-3 * round(window(TWO_PI / 2**16, 1e-3, 0.1 * TOL) / 1e-3)
+    assert first[0] - first[1] == pytest.approx(w, abs=1.5e-3)
+
+
+def test_told_a_resolution_the_controller_ignores_the_measured_rates(arm):
+    """After the first sample (which starts its observer) the torques depend on the angles
+    alone: rates off by up to 0.1 rad/s change nothing."""
+    plan = nonholo.plan(arm, [0, 0], (1.07, -0.93))
+    s = simulate(plan, mass_error=0.05, passive_error=0.05, max_time=2.0).samples
+    rng = np.random.default_rng(0)
+    torques = []
+    for noise in (0.0, 0.1):
+        ctrl = LandingController(plan, landing=Landing(resolution=TWO_PI / 2**16))
+        out = []
+        for k in range(0, s.t.size, 5):
+            off = noise * rng.uniform(-1, 1, arm.n) if k else 0.0
+            out.append(ctrl.command(float(s.t[k]), s.q[k], s.dq[k] + off, hold=5e-3))
+        torques.append(np.array(out))
+    np.testing.assert_array_equal(torques[0], torques[1])
+    assert np.abs(torques[0]).max() > 0.1  # it moved
+    with pytest.raises(nonholo.InputError, match="control period"):
+        LandingController(plan, landing=Landing(resolution=1e-4)).command(0.0, s.q[0], s.dq[0])
+
+
+def test_landing_settings_refuse_bad_resolutions_and_weights():
+    for bad in (-1e-4, float("nan"), True, "1e-4"):
+        with pytest.raises(nonholo.InputError, match="resolution"):
+            Landing(resolution=bad)
+    for bad in (0.0, -1.0, float("inf"), True):
+        with pytest.raises(nonholo.InputError, match="passive_weight"):
+            Landing(passive_weight=bad)
 
 
 def test_replans_are_reported_with_their_wall_times(arm):
@@ -257,3 +288,13 @@ def test_fits_of_a_coarse_encoders_angles_keep_the_landing(arm):
         assert sim.final_error <= TOL and sim.final_rate <= TOL, velocity
     with pytest.raises(nonholo.InputError, match="velocity estimate"):
         simulate(plan, velocity="kalman", **kw)
+
+
+def test_a_hand_over_past_the_swings_end_brakes_instead_of_dividing_by_zero(arm):
+    """On a 16-bit encoder's differenced rates taken as they come, Swing B's Eq. 28 hand-over
+    can fall where the profile's rate vanishes (the swing's end): the swing brakes to rest
+    there (it divided by zero)."""
+    plan = nonholo.plan(arm, [0, 0], (3.0, -1.4), scene=None)
+    sim = simulate(plan, landing=Landing(resolution=0.0), mass_error=0.05, passive_error=0.05,
+                   encoder_resolution=TWO_PI / 2**16)
+    assert np.isfinite(sim.samples.tau).all()

@@ -49,6 +49,8 @@ class Simulation:
             what, its wall time, the time to the goal it predicted), empty for the others.
         finished_at: when the controller finished (s): its motions done, the goal held from
             then on; None if it had not by the end.
+        diverged: the true state stopped being finite (a controller gone unstable): the run
+            ends at the last finite sample, and its final error and rate are infinite.
     """
 
     samples: Samples
@@ -63,6 +65,7 @@ class Simulation:
     kappa_b: float
     replans: tuple[Replan, ...] = ()
     finished_at: float | None = None
+    diverged: bool = False
 
     def arrays(self, rate: float) -> dict[str, np.ndarray]:
         """The run at ``rate`` Hz for a file: t, q, dq, ddq, e_p, de_p interpolated linearly,
@@ -184,7 +187,14 @@ def simulate(
     rows_e, rows_de, rows_law, rows_phase = [], [], [], []
     t, finished_at = 0.0, None
     k = 0
+    diverged = False
     while True:
+        if not (np.isfinite(theta).all() and np.isfinite(dtheta).all()):
+            if not rows_t:
+                raise InputError(f"the simulation's start is not finite ({theta!r}): check "
+                                 "passive_error and the plan")
+            diverged, finished_at = True, None
+            break
         if encoder_resolution > 0:
             meas = encoder_resolution * np.round(theta / encoder_resolution)
             if velocity == "observer":
@@ -252,8 +262,10 @@ def simulate(
                       tau=np.array(rows_tau), phase=np.array(rows_phase))
     return Simulation(
         samples=samples, e_p=np.array(rows_e), de_p=np.array(rows_de),
-        law=np.array(rows_law), goal=goal, final_error=float(np.abs(err).max()),
-        final_passive_error=float(err[p]), final_rate=float(speed[-1]), rest_time=rest_time,
-        kappa_b=float(ctrl.kappa_b),
+        law=np.array(rows_law), goal=goal,
+        final_error=np.inf if diverged else float(np.abs(err).max()),
+        final_passive_error=float(err[p]), final_rate=np.inf if diverged else float(speed[-1]),
+        rest_time=None if diverged else rest_time, kappa_b=float(ctrl.kappa_b),
         replans=tuple(getattr(ctrl, "replans", ())), finished_at=finished_at,
+        diverged=diverged,
     )

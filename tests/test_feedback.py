@@ -177,3 +177,21 @@ def test_min_free_margin_avoids_a_full_turn_wait(planar_2r, paper_plan):
     assert on_time.final_error < 0.01
     with pytest.raises(nonholo.InputError, match="min_free"):
         nonholo.SearchOptions(min_free=-1.0)
+
+
+def test_a_diverging_simulation_stops_and_says_so(planar_2r):
+    """A controller gone unstable (servo gains far beyond the 1 ms period) drives the true
+    state past the finite numbers: the simulation stops at the last finite sample, reports it
+    diverged with an infinite error, and never hands the controller a NaN; a start that is not
+    finite is refused."""
+    from nonholo.feedback import Gains
+
+    plan = nonholo.plan(planar_2r, [0, 0], (1.0, 1.0), scene=None)
+    with np.errstate(all="ignore"):
+        sim = simulate(plan, "feedforward", gains=Gains(servo_kp=1e9, servo_kv=1e6))
+    assert sim.diverged and sim.final_error == np.inf and sim.finished_at is None
+    assert np.isfinite(sim.samples.q).all() and sim.samples.t[-1] < 0.1
+    calm = simulate(plan, "feedforward", max_time=0.2)
+    assert not calm.diverged and np.isfinite(calm.final_error)
+    with pytest.raises(nonholo.InputError, match="start is not finite"):
+        simulate(plan, passive_error=float("nan"))

@@ -695,7 +695,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     summary = {"controller": args.controller, "final_error": sim.final_error,
                "final_passive_error": sim.final_passive_error, "final_rate": sim.final_rate,
                "rest_time": sim.rest_time, "finished_at": sim.finished_at,
-               "kappa_b": sim.kappa_b,
+               "diverged": sim.diverged, "kappa_b": sim.kappa_b,
                "planned_kappa_b": result.kappa_b, "planned_total": result.durations.total,
                "laws": {LAW_NAMES[k]: int((sim.law == k).sum()) for k in LAW_NAMES},
                "replans": [{"t": x.t, "kind": x.kind, "wall": x.wall,
@@ -708,6 +708,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
                 else f"at rest from t = {sim.rest_time:.3f} s")
         done = ("" if sim.finished_at is None
                 else f"; finished at t = {sim.finished_at:.3f} s")
+        if sim.diverged:
+            done = (f"; diverged at t = {sim.samples.t[-1]:.3f} s (the true state stopped "
+                    "being finite: the controller went unstable)")
         print(f"{args.controller} on {robot.name}: final error {sim.final_error:.2e} rad "
               f"(passive {sim.final_passive_error:+.2e} rad), final speed "
               f"{sim.final_rate:.2e} rad/s, {rest}{done}; "

@@ -1059,11 +1059,11 @@ class LandingController:
                 p = self.robot.p
                 theta, dtheta = theta.copy(), dtheta.copy()
                 theta[p], dtheta[p] = line[0][p], line[1][p]
-        # A row W back, when its whole window lies in one swing (a fit across a swing's
-        # start or end, where the jerk jumps, would be biased): the last sample's torque
-        # was recorded, in a run of recorded samples that began at least 2 W back.
-        # The row is the sample nearest t - half, of the latest run (a wait between two runs
-        # may be shorter than the window).
+        # A row ``half`` back: the recorded sample nearest t - half, when its whole window
+        # lies in one swing's motion (a fit across a swing's start or end, where the jerk
+        # jumps, would be biased): this sample's predecessor was recorded, in the same run of
+        # recorded samples (a wait between two runs may be shorter than the window), which
+        # began at least ``half`` before the row.
         w, rows = self._half, self._torques
         if self.fit is not None and rows and rows[-1][0] >= t - 1.5 * hold:
             t_row = t - w

@@ -111,20 +111,22 @@ def test_planar_3r_feedback_under_the_same_errors():
 
 def test_perfect_model_feedback_and_feedforward_give_the_same_trajectory(paper_plan):
     """With no error both laws follow the plan. Sampled at 1 kHz (zero-order hold) they agree
-    to 6.6e-5 rad, the hold's own error (feed-forward alone ends 3.4e-5 rad off the plan);
-    both converge to the plan as h², and at 10 kHz they agree to 1e-6."""
-    fb = simulate(paper_plan, "feedback")
-    ff = simulate(paper_plan, "feedforward")
-    assert fb.final_error < 1e-5 and ff.final_error < 1e-4
-    m = min(len(fb.samples.t), len(ff.samples.t))
-    assert np.abs(fb.samples.q[:m] - ff.samples.q[:m]).max() < 1e-4
-    fb = simulate(paper_plan, "feedback", period=1e-4, settle=0.05)
-    ff = simulate(paper_plan, "feedforward", period=1e-4, settle=0.05)
-    m = min(len(fb.samples.t), len(ff.samples.t))
-    assert np.abs(fb.samples.q[:m] - ff.samples.q[:m]).max() < 1e-6
-    assert np.abs(fb.samples.dq[:m] - ff.samples.dq[:m]).max() < 1e-5
-    ref = paper_plan.sample(fb.samples.t)
-    assert np.abs(fb.samples.q - ref.q).max() < 1e-6
+    to 6.6e-5 rad, the hold's own error (feed-forward alone ends 4.5e-5 rad off the plan), and
+    both converge to the plan as h²: at 2 kHz the angles' gaps are a quarter (4.03×), the
+    rates' a third."""
+    gaps = []
+    for period in (1e-3, 5e-4):
+        fb = simulate(paper_plan, "feedback", period=period, settle=0.05)
+        ff = simulate(paper_plan, "feedforward", period=period, settle=0.05)
+        assert fb.final_error < 1e-5 and ff.final_error < 1e-4
+        m = min(len(fb.samples.t), len(ff.samples.t))
+        ref = paper_plan.sample(fb.samples.t)
+        gaps.append(np.array([np.abs(fb.samples.q[:m] - ff.samples.q[:m]).max(),
+                              np.abs(fb.samples.dq[:m] - ff.samples.dq[:m]).max(),
+                              np.abs(fb.samples.q - ref.q).max()]))
+    assert gaps[0][0] < 1e-4 and gaps[0][1] < 1e-4 and gaps[0][2] < 5e-5
+    ratio = gaps[0] / gaps[1]
+    assert 3.5 < ratio[0] < 4.6 and 3.5 < ratio[2] < 4.6 and ratio[1] > 2.5, ratio
 
 
 def test_noise_is_seeded(paper_plan):

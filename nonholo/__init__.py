@@ -42,7 +42,7 @@ _EXPORTS = {
     **{name: "identify" for name in ("FitReport", "InertialFit", "robot_with_parameters")},
     "RK4": "integrate", "Adaptive": "integrate",
     "RobotSpec": "maps", "feasibility_map": "maps",
-    "UnderactuatedRobot": "model",
+    "UnderactuatedRobot": "model", "perturbed": "model",
     "plan": "planner", "replan": "planner",
     "PolishOptions": "polish", "PolishedPlan": "polish", "polish_plan": "polish",
     "Uncertainty": "robust",
@@ -77,7 +77,7 @@ if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerl
     from .identify import FitReport, InertialFit, robot_with_parameters
     from .integrate import RK4, Adaptive
     from .maps import RobotSpec, feasibility_map
-    from .model import UnderactuatedRobot
+    from .model import UnderactuatedRobot, perturbed
     from .planner import plan, replan
     from .polish import PolishedPlan, PolishOptions, polish_plan
     from .robust import Uncertainty

@@ -4,7 +4,8 @@
                  --start A1 .. An --goal A1 .. An [--max-acc X ..] [--torque-limits T ..]
                  [--velocity-limits V ..] [--gravity on|off] [--json] [--out FILE.npz|FILE.csv]
     nonholo simulate (the plan's arguments) [--controller feedback|feedforward] [--from a|b]
-                 [--passive-error RAD] [--mass-error F] [--inertia-error F] [--torque-noise NM]
+                 [--passive-error RAD] [--mass-error F ..] [--inertia-error F ..] [--com-error M ..]
+                 [--torque-noise NM]
                  [--encoder RAD] [--period S] [--seed N] [--json] [--out FILE]
     nonholo map (--urdf FILE | --robot NAME) --start A1 .. An --grid J=LO:HI:STEP J=LO:HI:STEP
                  --csv FILE.csv [--image FIG.png] [--fix J=V ..] [--search fast|grid] [--workers N]
@@ -46,6 +47,7 @@ from .robots import DEFAULT_ROBOT, bundled_robots, load
 
 if TYPE_CHECKING:
     from .integrate import RK4, Adaptive
+    from .model import UnderactuatedRobot
     from .results import Plan
 
 # The planner and what it needs (Pinocchio, scipy) are imported by the commands that plan,
@@ -280,12 +282,15 @@ def build_parser() -> argparse.ArgumentParser:
                          "paper's Fig. 7 case)")
     sm.add_argument("--passive-error", type=float, default=0.0, metavar="RAD",
                     help="error of the passive angle at the start, rad")
-    sm.add_argument("--mass-error", type=float, default=0.0, metavar="F",
+    sm.add_argument("--mass-error", type=float, nargs="+", default=[0.0], metavar="F",
                     help="every link's mass is (1 + F) times the model's (inertia about the "
-                         "centre of mass unchanged)")
-    sm.add_argument("--inertia-error", type=float, default=0.0, metavar="F",
+                         "centre of mass unchanged); or one F per link, in the joints' order")
+    sm.add_argument("--inertia-error", type=float, nargs="+", default=[0.0], metavar="F",
                     help="every link's inertia about its centre of mass is (1 + F) times the "
-                         "model's (mass unchanged)")
+                         "model's (mass unchanged); or one F per link")
+    sm.add_argument("--com-error", type=float, nargs="+", default=None, metavar="M",
+                    help="every link's centre of mass moved by X Y Z (m, in the link's frame); "
+                         "or 3 values per link")
     sm.add_argument("--torque-noise", type=float, default=0.0, metavar="NM",
                     help="standard deviation of Gaussian noise on each active torque, N m")
     sm.add_argument("--encoder", type=float, default=0.0, metavar="RAD",
@@ -357,8 +362,9 @@ def build_parser() -> argparse.ArgumentParser:
                          "of the plan")
     pv.add_argument("--passive-error", type=float, default=0.0, metavar="RAD",
                     help="with --simulate: passive angle error at the start, rad")
-    pv.add_argument("--mass-error", type=float, default=0.0, metavar="F",
-                    help="with --simulate: link masses (1 + F) times the model's")
+    pv.add_argument("--mass-error", type=float, nargs="+", default=[0.0], metavar="F",
+                    help="with --simulate: link masses (1 + F) times the model's (or one F "
+                         "per link)")
     pv.add_argument("--speed", type=float, default=1.0, help="playback speed (default 1: "
                                                              "real time)")
     pv.add_argument("--rate", type=float, default=30.0,
@@ -546,6 +552,8 @@ def _load_and_plan(args: argparse.Namespace, *, verify: bool) -> tuple[Plan, flo
     torque = _limit_arg(args.torque_limits, "--torque-limits")
     velocity = _limit_arg(args.velocity_limits, "--velocity-limits")
     robot = _robot_of(args)
+    if hasattr(args, "mass_error"):  # simulate, play: the true robot, refused before planning
+        args.truth = _truth(args, robot)
     uncertainty = None
     if args.robust is not None:
         from .robust import Uncertainty
@@ -657,6 +665,36 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     return 0
 
 
+def _truth(args: argparse.Namespace, robot: UnderactuatedRobot) -> UnderactuatedRobot | None:
+    """The simulated true robot of --mass-error, --inertia-error and --com-error (None: the
+    model itself): each flag one value (or X Y Z) for every link, or as many per link."""
+    from .model import perturbed
+
+    links = robot.model.njoints - 1
+    errors = {}
+    for flag, key, width in (("--mass-error", "mass_error", 1),
+                             ("--inertia-error", "inertia_error", 1),
+                             ("--com-error", "com_error", 3)):
+        values = getattr(args, key, None)
+        if values is None:
+            continue
+        v = np.asarray(values, dtype=float)
+        if v.size not in (width, width * links):
+            one = "one value" if width == 1 else "X Y Z"
+            raise InputError(f"{flag} takes {one} (for every link) or {width * links} values "
+                             f"({one} per link, the links of {', '.join(robot.joint_names)}), "
+                             f"got {v.size}")
+        if not np.isfinite(v).all():
+            raise InputError(f"{flag} must be finite numbers, got {values}")
+        if width == 1 and (v <= -1.0).any():
+            raise InputError(f"{flag} must be greater than -1 (a factor 1 + F > 0), got {values}")
+        errors[key] = (v.reshape(-1, 3) if v.size > 3 else v) if width == 3 else (
+            float(v[0]) if v.size == 1 else v)
+    if not any(np.any(np.asarray(e) != 0) for e in errors.values()):
+        return None
+    return perturbed(robot, **errors)
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from .feedback import LAW_NAMES
     from .simulate import simulate
@@ -664,8 +702,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     _check_rate(args.rate)
     if args.out:
         check_output_path(args.out)
-    for flag, value in (("--passive-error", args.passive_error), ("--mass-error",
-                        args.mass_error), ("--inertia-error", args.inertia_error),
+    for flag, value in (("--passive-error", args.passive_error),
                         ("--torque-noise", args.torque_noise), ("--encoder", args.encoder),
                         ("--period", args.period)):
         if not np.isfinite(value):
@@ -673,10 +710,6 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     for flag, value in (("--torque-noise", args.torque_noise), ("--encoder", args.encoder)):
         if value < 0:
             raise InputError(f"{flag} must not be negative, got {value}")
-    for flag, value in (("--mass-error", args.mass_error),
-                        ("--inertia-error", args.inertia_error)):
-        if value <= -1.0:
-            raise InputError(f"{flag} must be greater than -1 (a factor 1 + F > 0), got {value}")
     if not args.period > 0:
         raise InputError(f"--period must be positive, got {args.period}")
     if args.plot:
@@ -684,8 +717,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     result, _ = _load_and_plan(args, verify=False)
     robot = result.robot
     sim = simulate(result, args.controller, start_phase=args.start_phase,
-                   passive_error=args.passive_error, mass_error=args.mass_error,
-                   inertia_error=args.inertia_error, torque_noise=args.torque_noise,
+                   passive_error=args.passive_error, truth=args.truth,
+                   torque_noise=args.torque_noise,
                    encoder_resolution=args.encoder, velocity=args.velocity, period=args.period,
                    seed=args.seed)
     if args.out:
@@ -841,7 +874,7 @@ def _cmd_play(args: argparse.Namespace) -> int:
         raise InputError(f"--speed and --rate must be positive, got {args.speed}, {args.rate}")
     result, _ = _load_and_plan(args, verify=False)
     sim = (simulate(result, args.simulate, passive_error=args.passive_error,
-                    mass_error=args.mass_error) if args.simulate else None)
+                    truth=args.truth) if args.simulate else None)
     replay = show(result, sim, rate=args.rate, speed=args.speed, open_browser=args.open)
     if args.html:
         replay.write_html(args.html)

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 import pinocchio as pin
 
 from .errors import (
@@ -432,20 +433,46 @@ class UnderactuatedRobot:
         )
 
 
-def perturbed(robot: UnderactuatedRobot, *, mass_error: float = 0.0,
-              inertia_error: float = 0.0, name: str | None = None) -> UnderactuatedRobot:
+def _per_link(value: object, links: int, what: str, shape: tuple[int, ...] = ()) -> np.ndarray:
+    """A per-link setting: one value for every link, or one per link (their joints' order)."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} must be numbers, got {value!r}") from None
+    if arr.shape == shape:
+        arr = np.broadcast_to(arr, (links,) + shape)
+    if arr.shape != (links,) + shape:
+        one = "one value" if not shape else f"one {shape[0]}-vector"
+        raise InputError(f"{what}: expected {one} for every link or one per link "
+                         f"({links} links: the bodies moved by each joint), got shape {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise InputError(f"{what} must be finite, got {value!r}")
+    return arr
+
+
+def perturbed(robot: UnderactuatedRobot, *, mass_error: float | ArrayLike = 0.0,
+              inertia_error: float | ArrayLike = 0.0, com_error: ArrayLike | None = None,
+              name: str | None = None) -> UnderactuatedRobot:
     """A robot differing from the model (a simulation's "true" robot, or one of a set a robust
-    plan allows for): every link's mass × (1 + mass_error) with its rotational inertia about
-    the centre of mass unchanged, and/or that inertia × (1 + inertia_error) with the mass
-    unchanged. Named ``name`` (default: the robot's name with "(true)")."""
-    if mass_error <= -1.0 or inertia_error <= -1.0:
+    plan allows for): each link's mass × (1 + mass_error) with its rotational inertia about
+    the centre of mass unchanged, that inertia × (1 + inertia_error) with the mass unchanged,
+    and its centre of mass moved by ``com_error`` (m, in the link's frame). Each is one value
+    for every link or one per link, in the order of the joints moving them (``com_error``:
+    a 3-vector, or one per link, (n, 3)). Named ``name`` (default: the robot's name with
+    "(true)")."""
+    links = robot.model.njoints - 1
+    mass = _per_link(mass_error, links, "mass_error")
+    rot = _per_link(inertia_error, links, "inertia_error")
+    com = (np.zeros((links, 3)) if com_error is None
+           else _per_link(com_error, links, "com_error", (3,)))
+    if (mass <= -1.0).any() or (rot <= -1.0).any():
         raise InputError("mass and inertia errors must be greater than -1 (a factor 1 + F > 0)")
     model = pin.Model(robot.model)
     for i in range(1, model.njoints):
         inertia = model.inertias[i]
         model.inertias[i] = pin.Inertia(
-            inertia.mass * (1.0 + mass_error), inertia.lever.copy(),
-            inertia.inertia * (1.0 + inertia_error),
+            inertia.mass * (1.0 + mass[i - 1]), inertia.lever + com[i - 1],
+            inertia.inertia * (1.0 + rot[i - 1]),
         )
     return UnderactuatedRobot(model, robot.passive_name, gravity=robot.gravity,
                               name=name or f"{robot.name} (true)", urdf_path=robot.urdf_path,

@@ -13,12 +13,13 @@ import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .constants import TWO_PI
 from .errors import InputError
 from .estimate import Observer
 from .feedback import Controller, Gains, Landing, LandingController, Replan
-from .model import perturbed
+from .model import UnderactuatedRobot, perturbed
 from .replay import simulate_open_loop, torque_splines
 from .results import Plan, Samples
 
@@ -94,6 +95,31 @@ CONTROLLERS = ("landing", "feedback", "feedforward")
 VELOCITY_ESTIMATES = ("observer", "difference")
 
 
+def _truth(model: UnderactuatedRobot, truth: UnderactuatedRobot | None,
+           mass_error: float | ArrayLike, inertia_error: float | ArrayLike
+           ) -> UnderactuatedRobot:
+    """The simulation's true robot: ``truth``, or the model with the errors."""
+    errors = np.any(np.asarray(mass_error, dtype=float) != 0) or np.any(
+        np.asarray(inertia_error, dtype=float) != 0)
+    if truth is None:
+        return (perturbed(model, mass_error=mass_error, inertia_error=inertia_error)
+                if errors else model)
+    if errors:
+        raise InputError("give the true robot (truth) or the errors of the model's "
+                         "(mass_error, inertia_error), not both: build the errors into truth, "
+                         "e.g. nonholo.perturbed(plan.robot, mass_error=...)")
+    if not isinstance(truth, UnderactuatedRobot):
+        raise InputError(f"truth must be a nonholo.UnderactuatedRobot, got {type(truth).__name__}")
+    if (truth.joint_names != model.joint_names or truth.passive_name != model.passive_name
+            or truth.gravity != model.gravity):
+        raise InputError(
+            f"truth must be the plan's arm: joints {model.joint_names}, passive "
+            f"'{model.passive_name}', gravity {'on' if model.gravity else 'off'}; got joints "
+            f"{truth.joint_names}, passive '{truth.passive_name}', gravity "
+            f"{'on' if truth.gravity else 'off'}")
+    return truth
+
+
 def simulate(
     plan: Plan,
     controller: str = "landing",
@@ -102,8 +128,9 @@ def simulate(
     landing: Landing | None = None,
     start_phase: str = "a",
     passive_error: float = 0.0,
-    mass_error: float = 0.0,
-    inertia_error: float = 0.0,
+    mass_error: float | ArrayLike = 0.0,
+    inertia_error: float | ArrayLike = 0.0,
+    truth: UnderactuatedRobot | None = None,
     torque_noise: float = 0.0,
     encoder_resolution: float = 0.0,
     velocity: str = "difference",
@@ -123,7 +150,11 @@ def simulate(
         start_phase: "a" (from the start) or "b" (from the start of Swing B, as in Fig. 7;
             the paper's controllers only).
         passive_error: Added to the passive angle of the initial state, rad.
-        mass_error, inertia_error: See :func:`perturbed`.
+        mass_error, inertia_error: The true robot's every link (one value) or each link (one
+            per link) off the model's, see :func:`perturbed`.
+        truth: The true robot itself, instead (e.g. ``perturbed(plan.robot, mass_error=...,
+            com_error=...)``, or another load of the arm): the plan's joints, passive joint and
+            gravity; the controller never sees it.
         torque_noise: Standard deviation of Gaussian noise on each active torque, N m.
         encoder_resolution: Angles are measured to this resolution (rad; 0: exact), and
             velocities estimated from them (``velocity``). The landing controller is told it
@@ -146,8 +177,7 @@ def simulate(
         raise InputError(f"unknown velocity estimate {velocity!r}: use "
                          f"{' or '.join(VELOCITY_ESTIMATES)}")
     model_robot = plan.robot
-    true_robot = (perturbed(model_robot, mass_error=mass_error, inertia_error=inertia_error)
-                  if (mass_error or inertia_error) else model_robot)
+    true_robot = _truth(model_robot, truth, mass_error, inertia_error)
     if controller not in CONTROLLERS:
         raise InputError(f"unknown controller '{controller}': use {', '.join(CONTROLLERS)}")
     ctrl: Controller | LandingController

@@ -157,6 +157,16 @@ REFUSALS = [
                  ("no intermediate posture", "sign condition"), id="no-plan"),
     pytest.param(lambda t: plan_args("--steps", "8"),
                  ("fails its own check", "--steps"), id="plan-fails-its-check"),
+    pytest.param(lambda t: ["simulate", *plan_args("--mass-error", "0.1", "0.1", "0.1")[1:]],
+                 ("--mass-error", "one value", "or 2 values", "joint1, joint2", "got 3"),
+                 id="simulate-mass-error-count"),
+    pytest.param(lambda t: ["simulate", *plan_args("--com-error", "0.01")[1:]],
+                 ("--com-error", "X Y Z", "or 6 values", "got 1"), id="simulate-com-error-count"),
+    pytest.param(lambda t: ["simulate", *plan_args("--inertia-error", "0", "-1")[1:]],
+                 ("--inertia-error", "greater than -1"), id="simulate-inertia-error-minus-1"),
+    pytest.param(lambda t: ["play", *plan_args("--simulate", "landing", "--mass-error",
+                                               "nan")[1:]],
+                 ("--mass-error", "finite"), id="play-mass-error-nan"),
 ]
 
 

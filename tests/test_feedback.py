@@ -197,3 +197,22 @@ def test_a_diverging_simulation_stops_and_says_so(planar_2r):
     assert not calm.diverged and np.isfinite(calm.final_error)
     with pytest.raises(nonholo.InputError, match="start is not finite"):
         simulate(plan, passive_error=float("nan"))
+
+
+def test_a_truth_given_is_the_one_simulated(paper_plan, planar_2r):
+    """simulate(truth=perturbed(...)) runs the same true robot as the errors given to simulate
+    (sample for sample), and a truth that is not the plan's arm, or given with errors, is
+    refused."""
+    a = simulate(paper_plan, "feedforward", start_phase="b", mass_error=[0.1, -0.05],
+                 settle=0.05)
+    b = simulate(paper_plan, "feedforward", start_phase="b", settle=0.05,
+                 truth=perturbed(planar_2r, mass_error=[0.1, -0.05]))
+    np.testing.assert_array_equal(a.samples.q, b.samples.q)
+    c = simulate(paper_plan, "feedforward", start_phase="b", settle=0.05)
+    assert np.abs(a.samples.q[-1] - c.samples.q[-1]).max() > 1e-3  # the error does act
+    with pytest.raises(nonholo.InputError, match="not both"):
+        simulate(paper_plan, truth=perturbed(planar_2r, mass_error=0.1), mass_error=0.1)
+    with pytest.raises(nonholo.InputError, match="the plan's arm"):
+        simulate(paper_plan, truth=nonholo.load("planar_3r"))
+    with pytest.raises(nonholo.InputError, match="must be a nonholo.UnderactuatedRobot"):
+        simulate(paper_plan, truth=planar_2r.model)

@@ -49,6 +49,24 @@ def test_landing_lands_where_sec4_does_not(arm, goal, mass, start):
     assert paper.final_error > 10 * sim.final_error
 
 
+def test_landing_lands_on_a_truth_with_each_link_its_own_error(arm):
+    """The true arm off the model link by link (link 1 +10 % mass, link 2 −10 % with its
+    centre of mass 1.5 cm further out, 10 % of its distance from the joint, and its inertia
+    +20 %): the passive dynamics' ratio changes, not only a common scale. The loop lands;
+    Sec. 4 does not, and a replay of the plan ends far off."""
+    plan = nonholo.plan(arm, [0, 0], (1.8, -2.2))
+    true = nonholo.perturbed(arm, mass_error=[0.1, -0.1], inertia_error=[0.0, 0.2],
+                             com_error=[[0, 0, 0], [0.015, 0, 0]])
+    sim = simulate(plan, truth=true, passive_error=-0.05)
+    assert landed(sim, plan), (sim.final_error, sim.final_rate, sim.finished_at)
+    paper = simulate(plan, "feedback", truth=true, passive_error=-0.05)
+    assert not landed(paper, plan) and paper.final_error > 10 * sim.final_error
+    cli = main(["simulate", "--robot", "planar_2r", "--start", "0", "0", "--goal", "1.8", "-2.2",
+                "--mass-error", "0.1", "-0.1", "--inertia-error", "0", "0.2", "--com-error",
+                "0", "0", "0", "0.015", "0", "0", "--passive-error", "-0.05", "--json"])
+    assert cli == 0
+
+
 @pytest.mark.parametrize("goal, mass, start", CASES[:2])
 def test_fitting_exact_angles_lands_as_the_measured_rates_do(arm, goal, mass, start):
     """Told a resolution while the angles are exact, the controller decides on lines and

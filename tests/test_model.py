@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -114,3 +116,46 @@ def test_arm_with_a_horizontal_active_axis_keeps_gravity(tmp_path):
     arm = nonholo.load(urdf=path, passive="j2", gravity=True)
     assert arm.gravity
     assert abs(arm.gravity_torque(np.zeros(3))[2]) > 0.1
+
+
+def _planar_2r_mass_matrix(theta2: float, m1: float, l1: float, I1: float, m2: float,
+                           l2: float, I2: float, L1: float = 0.3) -> np.ndarray:
+    """The planar 2R's M(θ) in closed form (links' centres of mass on their axes at l1, l2)."""
+    c = np.cos(theta2)
+    m12 = I2 + m2 * (l2**2 + L1 * l2 * c)
+    return np.array([[I1 + m1 * l1**2 + I2 + m2 * (L1**2 + l2**2 + 2 * L1 * l2 * c), m12],
+                     [m12, I2 + m2 * l2**2]])
+
+
+def test_perturbed_per_link_masses_inertias_and_centres_of_mass(planar_2r):
+    """Each link its own error: link 1 20 % heavier, link 2 10 % lighter with its rotational
+    inertia 30 % more and its centre of mass 2 cm further out: M(θ) as the closed form
+    has it with those parameters (and differs from the nominal one)."""
+    true = nonholo.perturbed(planar_2r, mass_error=[0.2, -0.1], inertia_error=[0.0, 0.3],
+                             com_error=[[0, 0, 0], [0.02, 0, 0]])
+    izz = [planar_2r.model.inertias[i].inertia[2, 2] for i in (1, 2)]
+    for theta2 in (-2.0, 0.0, 0.7, 2.5):
+        th = np.array([0.4, theta2])
+        want = _planar_2r_mass_matrix(theta2, 1.2, 0.15, izz[0], 0.9, 0.17, 1.3 * izz[1])
+        np.testing.assert_allclose(true.mass_matrix(th), want, rtol=1e-12, atol=1e-14)
+        nominal = _planar_2r_mass_matrix(theta2, 1.0, 0.15, izz[0], 1.0, 0.15, izz[1])
+        np.testing.assert_allclose(planar_2r.mass_matrix(th), nominal, rtol=1e-12, atol=1e-14)
+    # One value is every link's: the same robot as the value repeated per link.
+    a = nonholo.perturbed(planar_2r, mass_error=0.1, com_error=[0.01, 0, 0])
+    b = nonholo.perturbed(planar_2r, mass_error=[0.1, 0.1], com_error=[[0.01, 0, 0]] * 2)
+    th = np.array([0.3, -1.1])
+    np.testing.assert_array_equal(a.mass_matrix(th), b.mass_matrix(th))
+    assert planar_2r.model.inertias[2].mass == 1.0  # the model itself is left as it was
+
+
+@pytest.mark.parametrize("kw, says", [
+    (dict(mass_error=[0.1]), "one per link (2 links"),
+    (dict(inertia_error=[0.1, 0.1, 0.1]), "got shape (3,)"),
+    (dict(com_error=0.01), "3-vector"),
+    (dict(mass_error=[0.1, float("nan")]), "finite"),
+    (dict(mass_error="heavy"), "numbers"),
+    (dict(inertia_error=[0.0, -1.0]), "greater than -1"),
+])
+def test_perturbed_refuses_what_it_cannot_apply(planar_2r, kw, says):
+    with pytest.raises(nonholo.InputError, match=re.escape(says)):
+        nonholo.perturbed(planar_2r, **kw)

@@ -24,13 +24,13 @@ from __future__ import annotations
 
 # Plans here use scene=None (no collision checking), as these figures were measured; the
 # UR5 zero posture lies on the table. bench_collision.py measures collision-aware planning.
-import argparse
-import multiprocessing
 import statistics
 import time
 from dataclasses import dataclass
 
 import numpy as np
+
+from common import pool_parser, pooled, print_walls
 
 CASES = [(0.05, 0.05), (-0.05, -0.05), (0.10, -0.05), (-0.10, 0.05)]
 #: Peak jerk of the trapezoid plans, rad/s³ (they are optimised under it).
@@ -69,6 +69,14 @@ class Run:
             end += self.start_delay
         return self.within() and self.rate <= TOL and end <= self.deadline()
 
+    @classmethod
+    def of(cls, group: str, law: str, goal, plan, sim, seconds: float,  # noqa: ANN001
+           wall_delay: float = 0.0, start_delay: float = 0.0) -> Run:
+        """A simulation's run (``plan``: a nonholo.Plan, ``sim``: its nonholo.Simulation)."""
+        return cls(group, law, tuple(goal), plan.durations.total, sim.final_error,
+                   sim.final_rate, sim.finished_at, wall_delay, start_delay,
+                   [(r.kind, r.wall, r.used, r.budget) for r in sim.replans], seconds)
+
     def lateness(self) -> float:
         return np.inf if self.finished is None else self.finished - self.total
 
@@ -103,12 +111,9 @@ def _job(args: tuple) -> list[Run]:
             t0 = time.perf_counter()
             sim = simulate(plan, law, mass_error=mass, passive_error=err)
             late = [(r.kind, max(0.0, r.wall - r.budget)) for r in sim.replans if r.used]
-            out.append(Run(group, law, tuple(goal), plan.durations.total, sim.final_error,
-                           sim.final_rate, sim.finished_at,
-                           sum(d for k, d in late if k != "start"),
-                           sum(d for k, d in late if k == "start"),
-                           [(r.kind, r.wall, r.used, r.budget) for r in sim.replans],
-                           time.perf_counter() - t0))
+            out.append(Run.of(group, law, goal, plan, sim, time.perf_counter() - t0,
+                              sum(d for k, d in late if k != "start"),
+                              sum(d for k, d in late if k == "start")))
     return out
 
 
@@ -211,9 +216,7 @@ def _plot(path: str) -> None:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="a few goals of each kind")
-    ap.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    ap = pool_parser(__doc__)
     ap.add_argument("--plot", default="closed_loop_ep.png", metavar="FIG",
                     help="the e_p figure (default closed_loop_ep.png)")
     ap.add_argument("--plot-only", action="store_true", help="only write the figure")
@@ -221,21 +224,10 @@ def main() -> None:
     if args.plot_only:
         _plot(args.plot)
         return
-    jobs = _jobs(args.quick)
-    t0 = time.perf_counter()
-    runs: list[Run] = []
-    with multiprocessing.get_context("spawn").Pool(args.workers) as pool:
-        for k, out in enumerate(pool.imap_unordered(_job, jobs), 1):
-            runs += out
-            print(f"\r{k}/{len(jobs)} plans simulated ({time.perf_counter() - t0:.0f} s)",
-                  end="", flush=True)
-    print(f"\n{len(runs)} simulations in {time.perf_counter() - t0:.0f} s with {args.workers} "
-          "processes\n")
+    runs: list[Run] = pooled(_job, _jobs(args.quick), args.workers)
     _table(runs)
     _replan_table(runs)
-    sims = {law: [r.seconds for r in runs if r.law == law] for law in LAWS}
-    print("simulation wall time per run, median: " + ", ".join(
-        f"{law} {statistics.median(v):.2f} s" for law, v in sims.items() if v))
+    print_walls(runs, LAWS)
     if args.plot:
         _plot(args.plot)
 

@@ -25,14 +25,12 @@ a turn), every joint slower than 0.005 rad/s, finished no later than 1.5 × the 
 
 from __future__ import annotations
 
-import argparse
-import multiprocessing
-import statistics
 import time
 
 import numpy as np
 
 from bench_closed_loop import CASES, Run, _table
+from common import pool_parser, pooled, print_walls
 
 TWO_PI = 2.0 * np.pi
 LABELS = ("angles alone", "measured rate", "Sec. 4")
@@ -57,10 +55,7 @@ def _job(args: tuple) -> list[Run]:
             t0 = time.perf_counter()
             sim = simulate(plan, law, landing=landing, mass_error=mass, passive_error=err,
                            encoder_resolution=TWO_PI / 2**bits, velocity=velocity)
-            out.append(Run(group, label, tuple(goal), plan.durations.total, sim.final_error,
-                           sim.final_rate, sim.finished_at, 0.0, 0.0,
-                           [(r.kind, r.wall, r.used, r.budget) for r in sim.replans],
-                           time.perf_counter() - t0))
+            out.append(Run.of(group, label, goal, plan, sim, time.perf_counter() - t0))
     return out
 
 
@@ -83,24 +78,11 @@ def _jobs(quick: bool) -> list[tuple]:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="a few goals of each kind")
-    ap.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    ap = pool_parser(__doc__)
     args = ap.parse_args()
-    jobs = _jobs(args.quick)
-    t0 = time.perf_counter()
-    runs: list[Run] = []
-    with multiprocessing.get_context("spawn").Pool(args.workers) as pool:
-        for k, out in enumerate(pool.imap_unordered(_job, jobs), 1):
-            runs += out
-            print(f"\r{k}/{len(jobs)} plans simulated ({time.perf_counter() - t0:.0f} s)",
-                  end="", flush=True)
-    print(f"\n{len(runs)} simulations in {time.perf_counter() - t0:.0f} s with {args.workers} "
-          "processes\n")
+    runs: list[Run] = pooled(_job, _jobs(args.quick), args.workers)
     _table(runs, LABELS)
-    print("simulation wall time per run, median: " + ", ".join(
-        f"{label} {statistics.median(v):.2f} s" for label in LABELS
-        if (v := [r.seconds for r in runs if r.law == label])))
+    print_walls(runs, LABELS)
 
 
 if __name__ == "__main__":

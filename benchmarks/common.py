@@ -28,3 +28,38 @@ ARMS = [
                    lock={"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}),
      [0, 0, 0, -1.5, 0, 1.5, 0], [0.3, 0.2, -0.2, -1.0, 0.2, 1.7, 0.3]),
 ]
+
+
+def pooled(job: Callable[[Any], list], jobs: list, workers: int, what: str = "plans") -> list:
+    """Every job's results (``job`` returns a list) from ``workers`` spawned processes, with
+    a progress line and, at the end, how many results in how long."""
+    import multiprocessing
+
+    t0 = time.perf_counter()
+    out: list = []
+    with multiprocessing.get_context("spawn").Pool(workers) as pool:
+        for k, part in enumerate(pool.imap_unordered(job, jobs), 1):
+            out += part
+            print(f"\r{k}/{len(jobs)} {what} simulated ({time.perf_counter() - t0:.0f} s)",
+                  end="", flush=True)
+    print(f"\n{len(out)} simulations in {time.perf_counter() - t0:.0f} s with {workers} "
+          "processes\n")
+    return out
+
+
+def print_walls(runs: list, laws: tuple[str, ...]) -> None:
+    """The median wall time of a simulation per controller (``run.law``, ``run.seconds``)."""
+    print("simulation wall time per run, median: " + ", ".join(
+        f"{law} {statistics.median(v):.2f} s" for law in laws
+        if (v := [r.seconds for r in runs if r.law == law])))
+
+
+def pool_parser(doc: str):  # noqa: ANN201 - an argparse.ArgumentParser
+    """The arguments of a pooled benchmark: ``--quick`` (a few goals of each kind) and
+    ``--workers`` (processes, default 2)."""
+    import argparse
+
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="a few goals of each kind")
+    ap.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    return ap

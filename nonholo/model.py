@@ -436,6 +436,8 @@ class UnderactuatedRobot:
 def _per_link(value: object, links: int, what: str, shape: tuple[int, ...] = ()) -> np.ndarray:
     """A per-link setting: one value for every link, or one per link (their joints' order)."""
     try:
+        if np.asarray(value).dtype == bool:
+            raise TypeError
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise InputError(f"{what} must be numbers, got {value!r}") from None

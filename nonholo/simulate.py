@@ -99,8 +99,12 @@ def _truth(model: UnderactuatedRobot, truth: UnderactuatedRobot | None,
            mass_error: float | ArrayLike, inertia_error: float | ArrayLike
            ) -> UnderactuatedRobot:
     """The simulation's true robot: ``truth``, or the model with the errors."""
-    errors = np.any(np.asarray(mass_error, dtype=float) != 0) or np.any(
-        np.asarray(inertia_error, dtype=float) != 0)
+    try:
+        errors = bool(np.any(np.asarray(mass_error, dtype=float) != 0)
+                      or np.any(np.asarray(inertia_error, dtype=float) != 0))
+    except (TypeError, ValueError):
+        raise InputError(f"mass_error and inertia_error must be numbers (one, or one per link), "
+                         f"got {mass_error!r} and {inertia_error!r}") from None
     if truth is None:
         return (perturbed(model, mass_error=mass_error, inertia_error=inertia_error)
                 if errors else model)

@@ -214,5 +214,7 @@ def test_a_truth_given_is_the_one_simulated(paper_plan, planar_2r):
         simulate(paper_plan, truth=perturbed(planar_2r, mass_error=0.1), mass_error=0.1)
     with pytest.raises(nonholo.InputError, match="the plan's arm"):
         simulate(paper_plan, truth=nonholo.load("planar_3r"))
+    with pytest.raises(nonholo.InputError, match="must be numbers"):
+        simulate(paper_plan, mass_error="ten percent")
     with pytest.raises(nonholo.InputError, match="must be a nonholo.UnderactuatedRobot"):
         simulate(paper_plan, truth=planar_2r.model)

@@ -154,6 +154,7 @@ def test_perturbed_per_link_masses_inertias_and_centres_of_mass(planar_2r):
     (dict(com_error=0.01), "3-vector"),
     (dict(mass_error=[0.1, float("nan")]), "finite"),
     (dict(mass_error="heavy"), "numbers"),
+    (dict(mass_error=True), "numbers"),
     (dict(inertia_error=[0.0, -1.0]), "greater than -1"),
 ])
 def test_perturbed_refuses_what_it_cannot_apply(planar_2r, kw, says):

@@ -10,7 +10,9 @@
     nonholo map (--urdf FILE | --robot NAME) --start A1 .. An --grid J=LO:HI:STEP J=LO:HI:STEP
                  --csv FILE.csv [--image FIG.png] [--fix J=V ..] [--search fast|grid] [--workers N]
     nonholo plot FILE.npz .. [--kind state|time|postures|tracking] --out FIG.png|FIG.svg
-    nonholo play (the plan's arguments) [--simulate feedback|feedforward] [--speed S] [--rate FPS]
+    nonholo play (the plan's arguments) [--simulate [landing|feedback|feedforward]]
+                 [--passive-error RAD] [--mass-error F ..] [--inertia-error F ..]
+                 [--com-error M ..] [--encoder RAD] [--speed S] [--rate FPS]
                  [--html FILE.html] [--open]
     nonholo demo [--json] [--html FILE.html|none]
     nonholo verify PLAN.npz (--urdf FILE | --robot NAME) [--engine mujoco|pinocchio] [--closed-loop]
@@ -248,6 +250,24 @@ def parse_axis(text: str) -> tuple[str, np.ndarray]:
     return name, lo + step * np.arange(n)
 
 
+def _truth_args(p: argparse.ArgumentParser, prefix: str = "") -> None:
+    """The simulated arm's errors and encoder (simulate, play --simulate)."""
+    p.add_argument("--passive-error", type=float, default=0.0, metavar="RAD",
+                   help=prefix + "error of the passive angle at the start, rad")
+    p.add_argument("--mass-error", type=float, nargs="+", default=[0.0], metavar="F",
+                   help=prefix + "every link's mass is (1 + F) times the model's (inertia about "
+                        "the centre of mass unchanged); or one F per link, in the joints' order")
+    p.add_argument("--inertia-error", type=float, nargs="+", default=[0.0], metavar="F",
+                   help=prefix + "every link's inertia about its centre of mass is (1 + F) times "
+                        "the model's (mass unchanged); or one F per link")
+    p.add_argument("--com-error", type=float, nargs="+", default=None, metavar="M",
+                   help=prefix + "every link's centre of mass moved by X Y Z (m, in the frame of "
+                        "its joint); or 3 values per link")
+    p.add_argument("--encoder", type=float, default=0.0, metavar="RAD",
+                   help=prefix + "encoder resolution, rad (default 0: exact measurement); the "
+                        "landing controller then runs on the measured angles alone")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="nonholo", description="Time-scaling planning for arms with one "
                      "passive joint (Arai, Tanie, Shiroma 1998).")
@@ -280,22 +300,9 @@ def build_parser() -> argparse.ArgumentParser:
     sm.add_argument("--from", dest="start_phase", choices=("a", "b"), default="a",
                     help="start at the start (a, default) or at the start of Swing B (b: the "
                          "paper's Fig. 7 case)")
-    sm.add_argument("--passive-error", type=float, default=0.0, metavar="RAD",
-                    help="error of the passive angle at the start, rad")
-    sm.add_argument("--mass-error", type=float, nargs="+", default=[0.0], metavar="F",
-                    help="every link's mass is (1 + F) times the model's (inertia about the "
-                         "centre of mass unchanged); or one F per link, in the joints' order")
-    sm.add_argument("--inertia-error", type=float, nargs="+", default=[0.0], metavar="F",
-                    help="every link's inertia about its centre of mass is (1 + F) times the "
-                         "model's (mass unchanged); or one F per link")
-    sm.add_argument("--com-error", type=float, nargs="+", default=None, metavar="M",
-                    help="every link's centre of mass moved by X Y Z (m, in the link's frame); "
-                         "or 3 values per link")
+    _truth_args(sm)
     sm.add_argument("--torque-noise", type=float, default=0.0, metavar="NM",
                     help="standard deviation of Gaussian noise on each active torque, N m")
-    sm.add_argument("--encoder", type=float, default=0.0, metavar="RAD",
-                    help="encoder resolution, rad (default 0: exact measurement); the landing "
-                         "controller then runs on the measured angles alone")
     sm.add_argument("--velocity", choices=("difference", "observer"), default="difference",
                     help="with --encoder, the rates handed to the controller: low-passed "
                          "differences (default) or a nominal-model observer")
@@ -360,11 +367,7 @@ def build_parser() -> argparse.ArgumentParser:
                     nargs="?", const="landing",
                     help="replay a simulation under this controller (default landing) instead "
                          "of the plan")
-    pv.add_argument("--passive-error", type=float, default=0.0, metavar="RAD",
-                    help="with --simulate: passive angle error at the start, rad")
-    pv.add_argument("--mass-error", type=float, nargs="+", default=[0.0], metavar="F",
-                    help="with --simulate: link masses (1 + F) times the model's (or one F "
-                         "per link)")
+    _truth_args(pv, "with --simulate: ")
     pv.add_argument("--speed", type=float, default=1.0, help="playback speed (default 1: "
                                                              "real time)")
     pv.add_argument("--rate", type=float, default=30.0,
@@ -695,6 +698,15 @@ def _truth(args: argparse.Namespace, robot: UnderactuatedRobot) -> Underactuated
     return perturbed(robot, **errors)
 
 
+def _check_simulated(args: argparse.Namespace) -> None:
+    """--passive-error finite, --encoder finite and not negative (simulate, play)."""
+    for flag, value in (("--passive-error", args.passive_error), ("--encoder", args.encoder)):
+        if not np.isfinite(value):
+            raise InputError(f"{flag} must be a finite number, got {value}")
+    if args.encoder < 0:
+        raise InputError(f"--encoder must not be negative, got {args.encoder}")
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from .feedback import LAW_NAMES
     from .simulate import simulate
@@ -702,14 +714,12 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     _check_rate(args.rate)
     if args.out:
         check_output_path(args.out)
-    for flag, value in (("--passive-error", args.passive_error),
-                        ("--torque-noise", args.torque_noise), ("--encoder", args.encoder),
-                        ("--period", args.period)):
+    _check_simulated(args)
+    for flag, value in (("--torque-noise", args.torque_noise), ("--period", args.period)):
         if not np.isfinite(value):
             raise InputError(f"{flag} must be a finite number, got {value}")
-    for flag, value in (("--torque-noise", args.torque_noise), ("--encoder", args.encoder)):
-        if value < 0:
-            raise InputError(f"{flag} must not be negative, got {value}")
+    if args.torque_noise < 0:
+        raise InputError(f"--torque-noise must not be negative, got {args.torque_noise}")
     if not args.period > 0:
         raise InputError(f"--period must be positive, got {args.period}")
     if args.plot:
@@ -872,9 +882,11 @@ def _cmd_play(args: argparse.Namespace) -> int:
         _check_html_path(args.html)
     if not (args.speed > 0 and args.rate > 0):
         raise InputError(f"--speed and --rate must be positive, got {args.speed}, {args.rate}")
+    _check_simulated(args)
     result, _ = _load_and_plan(args, verify=False)
     sim = (simulate(result, args.simulate, passive_error=args.passive_error,
-                    truth=args.truth) if args.simulate else None)
+                    truth=args.truth, encoder_resolution=args.encoder)
+           if args.simulate else None)
     replay = show(result, sim, rate=args.rate, speed=args.speed, open_browser=args.open)
     if args.html:
         replay.write_html(args.html)

@@ -458,10 +458,10 @@ def perturbed(robot: UnderactuatedRobot, *, mass_error: float | ArrayLike = 0.0,
     """A robot differing from the model (a simulation's "true" robot, or one of a set a robust
     plan allows for): each link's mass × (1 + mass_error) with its rotational inertia about
     the centre of mass unchanged, that inertia × (1 + inertia_error) with the mass unchanged,
-    and its centre of mass moved by ``com_error`` (m, in the link's frame). Each is one value
-    for every link or one per link, in the order of the joints moving them (``com_error``:
-    a 3-vector, or one per link, (n, 3)). Named ``name`` (default: the robot's name with
-    "(true)")."""
+    and its centre of mass moved by ``com_error`` (m, in the frame of the joint moving it, as in
+    Pinocchio's ``model.inertias``). Each is one value for every link or one per link, in the
+    order of the joints moving them (``com_error``: a 3-vector, or one per link, (n, 3)).
+    Named ``name`` (default: the robot's name with "(true)")."""
     links = robot.model.njoints - 1
     mass = _per_link(mass_error, links, "mass_error")
     rot = _per_link(inertia_error, links, "inertia_error")

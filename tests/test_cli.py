@@ -167,6 +167,8 @@ REFUSALS = [
     pytest.param(lambda t: ["play", *plan_args("--simulate", "landing", "--mass-error",
                                                "nan")[1:]],
                  ("--mass-error", "finite"), id="play-mass-error-nan"),
+    pytest.param(lambda t: ["play", *plan_args("--simulate", "--encoder", "-1e-4")[1:]],
+                 ("--encoder", "not be negative"), id="play-encoder-negative"),
 ]
 
 
@@ -408,3 +410,28 @@ def test_csv_output_and_table(npz, tmp_path: Path, capfd) -> None:
     expected = np.column_stack([npz["t"], npz["q"], npz["dq"], npz["ddq"], npz["tau"]])
     np.testing.assert_allclose(table, expected, rtol=1e-9, atol=1e-12)
     assert [p.name for p in tmp_path.iterdir()] == ["x.csv"]  # no temporary file left
+
+
+def test_play_simulates_the_true_arm_and_encoder_it_is_given(tmp_path, monkeypatch, capsys):
+    """play --simulate hands the per-link errors and the encoder to the simulation (none is
+    dropped): the simulated truth has link 2's centre of mass 1 cm out and 10 % less mass."""
+    import nonholo.simulate
+
+    seen = {}
+    real = nonholo.simulate.simulate
+
+    def spy(plan, controller, **kw):
+        seen.update(kw)
+        return real(plan, controller, **kw)
+
+    monkeypatch.setattr(nonholo.simulate, "simulate", spy)
+    out = tmp_path / "play.html"
+    assert cli.main(["play", "--robot", "planar_2r", "--start", "0", "0", "--goal", "0.524",
+                     "1.571", "--simulate", "feedforward", "--mass-error", "0", "-0.1",
+                     "--com-error", "0", "0", "0", "0.01", "0", "0", "--encoder", "1e-4",
+                     "--html", str(out)]) == 0
+    true = seen["truth"]
+    assert true.model.inertias[2].mass == pytest.approx(0.9)
+    np.testing.assert_allclose(true.model.inertias[2].lever, [0.16, 0.0, 0.0])
+    assert true.model.inertias[1].mass == pytest.approx(1.0)
+    assert seen["encoder_resolution"] == 1e-4 and out.is_file()

@@ -883,6 +883,14 @@ def _cmd_play(args: argparse.Namespace) -> int:
     if not (args.speed > 0 and args.rate > 0):
         raise InputError(f"--speed and --rate must be positive, got {args.speed}, {args.rate}")
     _check_simulated(args)
+    if args.simulate is None:
+        given = [flag for flag, value, default in (
+            ("--passive-error", args.passive_error, 0.0), ("--mass-error", args.mass_error, [0.0]),
+            ("--inertia-error", args.inertia_error, [0.0]), ("--com-error", args.com_error, None),
+            ("--encoder", args.encoder, 0.0)) if value != default]
+        if given:
+            raise InputError(f"{', '.join(given)} set the simulated arm: add --simulate (or "
+                             "leave them out to replay the plan)")
     result, _ = _load_and_plan(args, verify=False)
     sim = (simulate(result, args.simulate, passive_error=args.passive_error,
                     truth=args.truth, encoder_resolution=args.encoder)

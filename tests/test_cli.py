@@ -169,6 +169,8 @@ REFUSALS = [
                  ("--mass-error", "finite"), id="play-mass-error-nan"),
     pytest.param(lambda t: ["play", *plan_args("--simulate", "--encoder", "-1e-4")[1:]],
                  ("--encoder", "not be negative"), id="play-encoder-negative"),
+    pytest.param(lambda t: ["play", *plan_args("--com-error", "0", "0", "0.01")[1:]],
+                 ("--com-error", "add --simulate"), id="play-errors-without-simulate"),
 ]
 
 

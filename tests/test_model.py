@@ -160,3 +160,25 @@ def test_perturbed_per_link_masses_inertias_and_centres_of_mass(planar_2r):
 def test_perturbed_refuses_what_it_cannot_apply(planar_2r, kw, says):
     with pytest.raises(nonholo.InputError, match=re.escape(says)):
         nonholo.perturbed(planar_2r, **kw)
+
+
+def test_perturbed_moves_a_centre_of_mass_in_its_joints_frame(ur5_elbow):
+    """On the UR5 (joint frames turned against the world): the forearm's centre of mass moved
+    by d in its joint's frame moves the arm's centre of mass by m_i R_i d / M at any posture,
+    R_i the joint frame's orientation there (Pinocchio's forward kinematics)."""
+    arm, i = ur5_elbow, 3  # joint 3 (elbow_joint) moves the forearm
+    d = np.array([0.01, -0.02, 0.005])
+    com = np.zeros((arm.n, 3))
+    com[i - 1] = d
+    true = nonholo.perturbed(arm, com_error=com)
+    rng = np.random.default_rng(4)
+    for _ in range(3):
+        q = arm.configuration(rng.uniform(-np.pi, np.pi, arm.n))
+        data = arm.model.createData()
+        c0 = pin.centerOfMass(arm.model, data, q).copy()
+        R = data.oMi[i].rotation.copy()
+        c1 = pin.centerOfMass(true.model, true.model.createData(), q)
+        total = data.mass[0]  # the moving links' mass (the base's is the world's)
+        np.testing.assert_allclose(c1 - c0, arm.model.inertias[i].mass * R @ d / total,
+                                   atol=1e-12)
+        assert np.linalg.norm(R @ d - d) > 1e-3  # the frame is turned against the world

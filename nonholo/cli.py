@@ -691,8 +691,10 @@ def _truth(args: argparse.Namespace, robot: UnderactuatedRobot) -> Underactuated
             raise InputError(f"{flag} must be finite numbers, got {values}")
         if width == 1 and (v <= -1.0).any():
             raise InputError(f"{flag} must be greater than -1 (a factor 1 + F > 0), got {values}")
-        errors[key] = (v.reshape(-1, 3) if v.size > 3 else v) if width == 3 else (
-            float(v[0]) if v.size == 1 else v)
+        if v.size == width:  # one for every link
+            errors[key] = v if width == 3 else float(v[0])
+        else:  # one per link
+            errors[key] = v.reshape(links, 3) if width == 3 else v
     if not any(np.any(np.asarray(e) != 0) for e in errors.values()):
         return None
     return perturbed(robot, **errors)

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
+import signal
 import subprocess
+import time
 from pathlib import Path
 
 import numpy as np
@@ -58,14 +61,34 @@ def test_speed_halves_the_keyframes(paper_plan):
         keyframe_times(1.0, 0.0, 1.0)
 
 
-def _screenshot(html: Path, png: Path, budget_ms: int) -> None:
-    profile = png.parent / "chromium-profile"
-    cmd = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=angle",
-           "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--disable-quic",
-           "--no-first-run", "--disable-background-networking", "--disable-component-update",
-           "--disable-sync", f"--user-data-dir={profile}", "--window-size=900,700",
-           f"--virtual-time-budget={budget_ms}", f"--screenshot={png}", html.as_uri()]
-    subprocess.run(cmd, check=True, timeout=120, capture_output=True)
+def _screenshot(html: Path, png: Path, budget_ms: int, tries: int = 3) -> None:
+    """Chromium's screenshot of `html`; each try gets 60 s and a fresh profile.
+
+    Headless Chromium with --virtual-time-budget hangs now and then, sometimes after it has
+    written the screenshot: a hung try is killed (with its child processes) and, if no image was
+    written, tried again.
+    """
+    for attempt in range(tries):
+        png.unlink(missing_ok=True)
+        cmd = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=angle",
+               "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--disable-quic",
+               "--no-first-run", "--disable-background-networking", "--disable-component-update",
+               "--disable-sync", f"--user-data-dir={png.parent / f'chromium-profile-{attempt}'}",
+               "--window-size=900,700", f"--virtual-time-budget={budget_ms}",
+               f"--screenshot={png}", html.as_uri()]
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                start_new_session=True)
+        try:
+            proc.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            time.sleep(1.0)  # a screenshot being written as the try ran out
+        finally:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+        if png.is_file() and png.stat().st_size > 0:
+            return
+    raise AssertionError(f"Chromium wrote no screenshot of {html} in {tries} tries of 60 s")
 
 
 @pytest.mark.skipif(CHROMIUM is None, reason="no Chromium on this machine: .ci/run installs "

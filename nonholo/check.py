@@ -33,12 +33,13 @@ import numpy as np
 
 from .collision import CURVATURE_SAFETY, Clearance, Closest
 from .connection import take
+from .constraints import FreeRotation
 from .errors import InputError, NoPlanError
 from .integrate import RK4
 from .model import UnderactuatedRobot
 from .problem import Problem
 from .replay import simulate_open_loop
-from .results import MAX_CHECK_SAMPLES, Check, Durations, Plan, build_plan
+from .results import MAX_CHECK_SAMPLES, Check, Plan, build_plan
 from .search import Found
 
 log = logging.getLogger(__name__)
@@ -284,11 +285,7 @@ def held(plan: Plan, tries: int = 4) -> Plan:
         f = factor * (1.0 + 1e-6)
         log.info("the sampled motion passes the %s limit by %.3g %%: slowing down by %.6g",
                  name, 100.0 * (factor - 1.0), f)
-        d = plan.durations
-        plan = dataclasses.replace(
-            plan, kappa_a=plan.kappa_a / f, kappa_b=plan.kappa_b / f,
-            passive_rate=plan.passive_rate / f,
-            durations=Durations(d.swing_a * f, d.free * f, d.swing_b * f))
+        plan = plan.scaled(1.0 / f)
     factor, name = limit_excess(plan)
     if factor > 1.0 + LIMIT_MARGIN:
         raise NoPlanError(f"the plan passes its {name} limit however it is slowed down "
@@ -296,11 +293,69 @@ def held(plan: Plan, tries: int = 4) -> Plan:
     return plan
 
 
+def _free_rotation(plan: Plan) -> FreeRotation:
+    """The plan's free rotation, as the constraints bound it (a batch of one)."""
+    return FreeRotation(plan.intermediate[None], np.array([plan.theta_pA]),
+                        np.array([plan.path_a.dtheta[0, -1]]), np.array([plan.theta_pB]),
+                        plan.wraps)
+
+
+def kappa_bounds(plan: Plan) -> tuple[float, float]:
+    """The largest κ_A and κ_B the plan's constraints allow it (1/s): their closed-form
+    bounds and those read off its own s-tables (Resolution.FINE, as the search bounds its
+    finalists), κ_A's with the free rotation's. The plan times ``factor`` (:meth:`Plan.scaled`)
+    holds them while ``factor`` × its factors stays within these."""
+    from .constraints import Resolution
+
+    cons, out = plan.constraints, []
+    for swing, path, which in ((plan.swing_a, plan.path_a, "a"), (plan.swing_b, plan.path_b,
+                                                                    "b")):
+        sw = type(swing)(swing.start[None], swing.end[None], swing.profile)
+        k = float(cons.swing_kappa(sw, path, which, Resolution.FINE)[0])
+        if which == "a":
+            k = min(k, float(cons.free_kappa(_free_rotation(plan), Resolution.FINE)[0]))
+        out.append(k)
+    return out[0], out[1]
+
+
+def retimed(plan: Plan, start_rate: float) -> Plan:
+    """A plan from a turning start, for the passive joint turning at ``start_rate`` (rad/s)
+    instead: ``plan.scaled(start_rate / plan.start_rate)`` (exact, see
+    :meth:`~nonholo.results.Plan.scaled`), from the same start posture. What a closed loop
+    does with a plan made ahead from a predicted state when the passive joint turns at
+    another rate: no search. Its check is not carried over (see :func:`verify`).
+
+    Raises:
+        NoPlanError: the plan starts at rest, the rates have opposite signs, or the re-timed
+            plan passes a limit (its factors beyond :func:`kappa_bounds`, or its sampled
+            motion beyond a limit, :func:`limit_excess`); it names the limit.
+    """
+    if not plan.start_rate:
+        raise NoPlanError("the plan starts at rest: only a plan from a turning passive joint "
+                          "is re-timed to another start rate")
+    factor = float(start_rate) / plan.start_rate
+    if not (np.isfinite(factor) and factor > 0):
+        raise NoPlanError(f"the passive joint turns at {float(start_rate):.4g} rad/s, the "
+                          f"plan's start at {plan.start_rate:.4g} rad/s: no time-scaling of "
+                          "it starts there")
+    new = plan.scaled(factor)
+    ka, kb = kappa_bounds(new)
+    for which, k, bound in (("A", new.kappa_a, ka), ("B", new.kappa_b, kb)):
+        if k > bound * (1.0 + LIMIT_MARGIN):
+            raise NoPlanError(f"re-timed to {float(start_rate):.4g} rad/s, Swing {which}'s "
+                              f"factor {k:.4g} passes its bound {bound:.4g} 1/s")
+    worst, name = limit_excess(new)
+    if worst > 1.0 + LIMIT_MARGIN:
+        raise NoPlanError(f"re-timed to {float(start_rate):.4g} rad/s, the sampled motion "
+                          f"passes the {name} limit by {100.0 * (worst - 1.0):.3g} %")
+    return new
+
+
 def binding(plan: Plan, problem: Problem) -> dict[str, str]:
     """What sets each phase's speed: the constraint whose bound the swing's factor reaches
     (per joint for the per-joint limits), or "Eq. 11" for the swing whose factor follows from
     the other's; the free rotation's rate is Swing A's."""
-    from .constraints import FreeRotation, JointLimit, Resolution
+    from .constraints import JointLimit, Resolution
 
     r, cons = plan.robot, plan.constraints
     out: dict[str, str] = {}
@@ -324,9 +379,7 @@ def binding(plan: Plan, problem: Problem) -> dict[str, str]:
                                      part.swing_kappa(r, sw, table, which) if part.reads_table(r)
                                      else np.inf)[0])
                 if which == "a":
-                    rot = FreeRotation(plan.intermediate[None], np.array([plan.theta_pA]),
-                                       np.array([plan.path_a.dtheta[0, -1]]),
-                                       np.array([plan.theta_pB]), plan.wraps)
+                    rot = _free_rotation(plan)
                     k = min(k, float(part.free_rate_kappa(r, rot.rate_pA)[0]),
                             float(part.free_kappa(r, rot, Resolution.FINE)[0]))
                 if k < best:

@@ -472,12 +472,20 @@ class Landing:
             (starting ``latency`` after the end, as a Swing C planned there would): the
             re-plan then has that long and the latency to run while the arm moves. At the
             swing's end
-            it is taken when the measured passive angle and rate are within
-            ``ahead_tolerance`` (rad, rad/s) of the prediction, and re-planned from the
-            measured state otherwise, searching first near the plan made ahead
-            (``replan(..., near=)``, a fraction of the whole search's time). 0: Swing C is
-            planned at the swing's end only.
+            it is **re-timed** to the measured state when it can be: with the active joints
+            at rest the passive joint keeps its rate, so it reaches the plan's start angle
+            at a time known at the measurement, and the plan scaled to the measured rate
+            (:meth:`~nonholo.results.Plan.scaled`, exact) starts there, if that is at least
+            ``latency`` and at most ``latency`` + ``wait_margin`` later and the faster plan
+            (a passive joint faster than predicted) holds the limits. Otherwise it is taken
+            as it is when the measured passive angle and rate are within ``ahead_tolerance``
+            (rad, rad/s) of the prediction, and re-planned from the measured state beyond,
+            searching first near the plan made ahead (``replan(..., near=)``, a fraction of
+            the whole search's time). 0: Swing C is planned at the swing's end only.
         ahead_tolerance: See ``lookahead``.
+        ahead_slack: The Swing C planned ahead starts this much later (s) than a plan made
+            at the swing's end would (``latency`` after it), so that it can be re-timed
+            when the passive joint runs a little ahead of its prediction.
         max_corrections: Corrective motions after Swing B (the arm not landed), at most ...
         max_correction_time: ... each at most this long, s.
         resolution: Resolution of the angle measurements, rad (an encoder's step). With
@@ -513,6 +521,7 @@ class Landing:
     max_swing_c: int = 2
     lookahead: float = 0.3
     ahead_tolerance: float = 0.02
+    ahead_slack: float = 0.0
     max_corrections: int = 2
     max_correction_time: float = 10.0
     resolution: float | None = None
@@ -535,7 +544,7 @@ class Landing:
         if not (isinstance(self.limit_margin, (int, float)) and 0 <= self.limit_margin < 1):
             raise InputError(f"Landing.limit_margin must be in [0, 1), got {self.limit_margin!r}")
         for name in ("latency", "ridge", "wait_margin", "min_free", "lookahead",
-                     "ahead_tolerance"):
+                     "ahead_tolerance", "ahead_slack"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v >= 0):
                 raise InputError(f"Landing.{name} must be a non-negative number, got {v!r}")
@@ -561,7 +570,8 @@ PASSIVE_WEIGHT = 100.0
 PASSIVE_WEIGHT_FITTED = 1.0
 
 #: Kinds of :class:`Replan`.
-REPLAN_KINDS = ("start", "identified", "swing c ahead", "swing c", "correction")
+REPLAN_KINDS = ("start", "identified", "swing c ahead", "swing c re-timed", "swing c",
+                "correction")
 #: Time step of the prediction of a swing's end state (s, RK4).
 PREDICT_STEP = 0.01
 #: With a measurement resolution: the window's rate deviation, a fraction of the rate
@@ -585,7 +595,8 @@ class Replan:
         kind: ``"start"`` (from the measured start), ``"identified"`` (the identification
             at the end of a swing and Swing B re-integrated on the identified model: the wait
             for θ_pB), ``"swing c ahead"`` (a plan from the turning passive joint, made
-            during the swing before it from its predicted end state), ``"swing c"`` (the same
+            during the swing before it from its predicted end state), ``"swing c re-timed"``
+            (that plan re-timed to the measured state at the swing's end), ``"swing c"`` (the same
             at the swing's end, from the measured state), ``"correction"`` (after Swing B,
             the arm not landed).
         wall: Its computation's wall time, s.
@@ -849,12 +860,12 @@ class LandingController:
             return
         end = np.array(theta, dtype=float)
         end[self.robot.p] = theta_p
-        new, _ = self._replan(end, rate, active=cur.intermediate)
+        lead = cfg.latency + cfg.ahead_slack
+        new, _ = self._replan(end, rate, active=cur.intermediate, latency=lead)
         if new is None:
             return
         self.replans.append(Replan(t, "swing c ahead", time.perf_counter() - began,
-                                   left + cfg.latency + new.durations.total, False,
-                                   left + cfg.latency))
+                                   left + lead + new.durations.total, False, left + lead))
         self._ahead = (new, theta_p, rate, t + left, len(self.replans) - 1)
 
     def _after_swing(self, t: float, theta: np.ndarray, dtheta: np.ndarray) -> bool:
@@ -874,17 +885,30 @@ class LandingController:
         ahead, self._ahead = self._ahead, None
         if self.swing_c >= cfg.max_swing_c or (np.isfinite(t_wait) and wait <= cfg.wait_margin):
             return False
-        t_ahead = np.inf
+        # The plan made ahead: re-timed to the measured state, or as it is within tolerance.
+        t_ahead, taken = np.inf, None
         if ahead is not None:
             early, theta_p, rate_p, t_end, index = ahead
-            off = float(theta[r.p]) - (theta_p + rate_p * (t - t_end))
-            if max(abs(off), abs(rate - rate_p)) <= cfg.ahead_tolerance:
-                t_ahead = cfg.latency + early.durations.total
+            again = self._retimed(early, t, theta, rate)
+            if again is not None:
+                plan_c, begin, wall = again
+                t_ahead = begin - t + plan_c.durations.total
+                self.replans.append(Replan(t, "swing c re-timed", wall, t_ahead, False,
+                                           begin - t))
+                taken = (plan_c, begin, index, len(self.replans) - 1)
+            else:
+                off = float(theta[r.p]) - (theta_p + rate_p * (t - t_end))
+                if max(abs(off), abs(rate - rate_p)) <= cfg.ahead_tolerance:
+                    begin = t_end + cfg.latency + cfg.ahead_slack
+                    t_ahead = begin - t + early.durations.total
+                    taken = (early, begin, index, None)
+            if taken is not None:
                 # Taken when it beats the wait and is no longer than the motion it replaces
-                # (a longer one may be a poor optimum of its predicted start: planned again
-                # from the measured state below, the better of the two taken).
+                # (a longer one may be a poor optimum of its predicted start, e.g. a turn
+                # more past an edge of the free rotation: planned again from the measured
+                # state below, the better of the two taken).
                 if t_ahead + cfg.wait_margin < t_wait and t_ahead <= cur.durations.total:
-                    return self._take_ahead(early, t_end, index)
+                    return self._take_ahead(*taken)
                 if not t_ahead + cfg.wait_margin < t_wait:
                     return False
         # From the measured state, near the plan made ahead when there is one. (When it was
@@ -893,9 +917,10 @@ class LandingController:
         new, wall = self._replan(theta, rate, active=cur.intermediate,
                                  near=ahead[0] if ahead is not None else None)
         t_c = cfg.latency + new.durations.total if new is not None else np.inf
-        if ahead is not None and t_ahead <= t_c:
+        if ahead is not None and t_ahead <= t_c:  # (also when nothing else was found)
             self.replans.append(Replan(t, "swing c", wall, t_c, False, cfg.latency))
-            return self._take_ahead(ahead[0], ahead[3], ahead[4])
+            return self._take_ahead(*(taken or (ahead[0], ahead[3] + cfg.latency
+                                                + cfg.ahead_slack, ahead[4], None)))
         take = new is not None and t_c + cfg.wait_margin < t_wait
         self.replans.append(Replan(t, "swing c", wall, t_c, take, cfg.latency))
         if take:
@@ -904,12 +929,43 @@ class LandingController:
             self._use(new, t + cfg.latency)
         return take
 
-    def _take_ahead(self, plan: Plan, t_end: float, index: int) -> bool:
-        """Go on with the Swing C planned ahead (its start ``latency`` after ``t_end``)."""
-        self.replans[index] = dataclasses.replace(self.replans[index], used=True)
+    def _take_ahead(self, plan: Plan, begin: float, index: int, retimed: int | None) -> bool:
+        """Go on with the Swing C planned ahead (``replans[index]``), or that plan re-timed
+        (``replans[retimed]``), from ``begin`` (controller time)."""
+        for i in (index, retimed):
+            if i is not None:
+                self.replans[i] = dataclasses.replace(self.replans[i], used=True)
         self.swing_c += 1
-        self._use(plan, t_end + self.settings.latency)
+        self._use(plan, begin)
         return True
+
+    def _retimed(self, early: Plan, t: float, theta: np.ndarray, rate: float
+                 ) -> tuple[Plan, float, float] | None:
+        """The Swing C planned ahead re-timed to the measured passive state, no search
+        (see :class:`Landing`): (plan, when it starts, the wall time), or None where it
+        cannot be (the start too soon or too late, a limit passed, its check failed)."""
+        import time
+
+        from .check import passes, retimed, verify
+        from .errors import NoPlanError
+
+        cfg, p = self.settings, self.robot.p
+        began = time.perf_counter()
+        if not rate or rate * early.start_rate <= 0:
+            return None
+        lead = float(early.start[p] - theta[p]) / rate  # until the plan's start angle
+        if not cfg.latency <= lead <= cfg.latency + cfg.wait_margin:
+            return None
+        try:
+            new = retimed(early, rate)
+        except NoPlanError:
+            return None
+        if new.durations.free < min(cfg.min_free, early.durations.free) * (1.0 - 1e-9):
+            return None  # faster, its free rotation below the loop's shortest
+        chk = verify(new, sensitivity=False)
+        if not passes(chk):
+            return None
+        return new.with_check(chk), t + lead, time.perf_counter() - began
 
     def _after_b(self, t: float, theta: np.ndarray, dtheta: np.ndarray) -> bool:
         """Swing B is over: landed, or a corrective motion. True when one was taken up."""

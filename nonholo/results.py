@@ -18,7 +18,7 @@ import numpy as np
 from .connection import Connection
 from .constants import SENSITIVE_AMPLIFICATION, TWO_PI
 from .constraints import ConstraintSet
-from .errors import NoPlanError
+from .errors import InputError, NoPlanError
 from .integrate import Integrator, PassivePath, QuinticSpline
 from .model import UnderactuatedRobot
 from .problem import Problem
@@ -207,6 +207,34 @@ class Plan:
     def with_check(self, check: Check) -> Plan:
         """The same plan with its self-check attached."""
         return dataclasses.replace(self, check=check)
+
+    def scaled(self, factor: float) -> Plan:
+        """The same motion ``factor`` times as fast: κ_A, κ_B and the passive rates times
+        ``factor``, every duration divided by it (Sec. 3.1's time-scaling, both swings alike,
+        so Eq. 11 holds). Exact: Eq. 8 contains no κ, so the s-tables hold for every factor.
+        From a turning start the start rate scales too (Swing A's table starts from
+        dθ_p/ds = ``start_rate`` / κ_A): this is the plan from the same posture with the
+        passive joint turning ``factor`` times as fast. Neither its limits nor its check are
+        carried over (``check`` is None): see :func:`~nonholo.check.held` and
+        :func:`~nonholo.check.verify`.
+
+        Raises:
+            InputError: ``factor`` is not a positive finite number, or the plan is polished
+                (its motion is not two swings of one profile each).
+        """
+        if self.kind != "exact":
+            raise InputError("a polished plan cannot be time-scaled: its motion is not the two "
+                             "swings of Sec. 3; scale its exact plan (plan.exact) instead")
+        if isinstance(factor, bool) or not (isinstance(factor, (int, float, np.floating))
+                                            and np.isfinite(factor) and factor > 0):
+            raise InputError(f"the time-scaling factor must be a positive number, got "
+                             f"{factor!r}")
+        f = float(factor)
+        d = self.durations
+        return dataclasses.replace(
+            self, kappa_a=self.kappa_a * f, kappa_b=self.kappa_b * f,
+            passive_rate=self.passive_rate * f, start_rate=self.start_rate * f,
+            durations=Durations(d.swing_a / f, d.free / f, d.swing_b / f), check=None)
 
     def breaks(self) -> list[float]:
         """Times (s) where the plan's torques may jump: the phases' ends and the kinks of the

@@ -281,7 +281,8 @@ def test_swing_c_is_planned_ahead_from_the_predicted_end_state(arm, monkeypatch)
     assert ahead and ahead[0].used
     assert "swing c" not in [r.kind for r in sim.replans if r.used]
     latency = Landing().latency
-    assert latency + 0.1 < ahead[0].budget <= latency + Landing().lookahead + 1e-9
+    lead = latency + Landing().ahead_slack  # it starts that long after the swing's end
+    assert lead + 0.1 < ahead[0].budget <= lead + Landing().lookahead + 1e-9
     assert seen and max(abs(a) for a, _ in seen) < 5e-3 and max(abs(b) for _, b in seen) < 5e-3
     at_end = simulate(plan, mass_error=0.1, passive_error=-0.05, landing=Landing(lookahead=0))
     assert landed(at_end, plan)
@@ -316,3 +317,42 @@ def test_a_hand_over_past_the_swings_end_brakes_instead_of_dividing_by_zero(arm)
     sim = simulate(plan, landing=Landing(resolution=0.0), mass_error=0.05, passive_error=0.05,
                    encoder_resolution=TWO_PI / 2**16)
     assert np.isfinite(sim.samples.tau).all()
+
+
+def test_the_plan_made_ahead_is_retimed_to_the_measured_passive_state(arm, monkeypatch):
+    """At the swing's end the Swing C planned ahead is re-timed (no search) to the measured
+    passive state: it starts when the free rotation reaches its start angle, at least the
+    latency later, scaled to the measured rate. In the true arm the free rotation keeps
+    about that rate (nothing acts on the passive joint; the active joints, held, settle), so
+    the re-timed plan starts from the true state to within a few mrad; the arm lands."""
+    got = []
+    retime = LandingController._retimed
+
+    def spy(self, early, t, theta, rate):
+        out = retime(self, early, t, theta, rate)
+        if out is not None:
+            got.append((early, out, rate))
+        return out
+
+    monkeypatch.setattr(LandingController, "_retimed", spy)
+    plan = nonholo.plan(arm, [0, 0], (2.3, 1.2))
+    runs = []
+    for m, e in [(0.05, 0.05), (-0.05, -0.05), (0.10, -0.05), (-0.10, 0.05)]:
+        got.clear()
+        sim = simulate(plan, mass_error=m, passive_error=e)
+        assert landed(sim, plan), (m, e, sim.final_error, sim.finished_at)
+        starts = [r.t + r.budget for r in sim.replans if r.kind == "swing c re-timed" and r.used]
+        runs += [(sim, *g) for g in got if np.isclose(starts, g[1][1], atol=1e-9).any()]
+    assert runs and all(r.budget >= Landing().latency - 1e-12 for sim, *_ in runs
+                        for r in sim.replans if r.kind == "swing c re-timed")
+    for sim, early, (new, begin, _), rate in runs:
+        assert new.start_rate == pytest.approx(rate) and new.check is not None
+        assert new.kappa_a / early.kappa_a == pytest.approx(rate / early.start_rate)
+        np.testing.assert_array_equal(new.start, early.start)
+        k = int(np.argmin(np.abs(sim.samples.t - begin)))
+        assert abs(sim.samples.t[k] - begin) <= 1e-3
+        # the true passive state where the re-timed plan starts: its start angle and rate
+        assert abs(sim.samples.q[k, arm.p] - new.start[arm.p]) < 3e-3
+        assert abs(sim.samples.dq[k, arm.p] - new.start_rate) < 3e-3
+    with pytest.raises(nonholo.InputError, match="ahead_slack"):
+        Landing(ahead_slack=-0.01)

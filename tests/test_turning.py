@@ -260,3 +260,49 @@ def test_two_defect_failures_move_on_to_the_finer_integrator(planar_2r, monkeypa
     p = nonholo.plan(planar_2r, [0.2, 0.3], [0.524, 1.571], start_rate=0.5)
     assert seen[:2] == [base, base] and seen[2] == 4 * base
     assert p.integrator.steps == 4 * base and p.check.defect <= 1e-6
+
+
+def test_a_turning_plan_scaled_with_its_start_rate_stays_exact(planar_2r):
+    """Plan.scaled: the same path in s, every time divided by the factor, every rate times
+    it, the start rate too (Swing A starts from dθ_p/ds = ω/κ_A); replayed from the slower
+    turning state by DOP853 on its own torques, it lands."""
+    p = nonholo.plan(planar_2r, [0.2, 0.3], [0.524, 1.571], start_rate=0.5)
+    q = p.scaled(0.8)
+    assert q.start_rate == pytest.approx(0.4) and q.kappa_a == pytest.approx(0.8 * p.kappa_a)
+    assert q.durations.total == pytest.approx(p.durations.total / 0.8) and q.check is None
+    t = np.linspace(0.0, p.durations.total, 41)
+    a, b = p.sample(t), q.sample(t / 0.8)
+    np.testing.assert_allclose(b.q, a.q, atol=1e-12)
+    np.testing.assert_allclose(b.dq, 0.8 * a.dq, atol=1e-12)
+    np.testing.assert_allclose(b.tau, 0.64 * a.tau, atol=1e-9)  # gravity off: τ ∝ κ²
+    sim = simulate_open_loop(q, rtol=1e-12, atol=1e-12, torque_rate=16000.0)
+    np.testing.assert_allclose(sim.dq[0], [0.0, 0.4], atol=1e-12)
+    assert np.abs(sim.q[-1] - q.goal_unwrapped).max() < 1e-4
+    assert np.abs(sim.dq[-1]).max() < 1e-4
+    assert nonholo.verify(q, sensitivity=False).defect <= 1e-6
+    for bad in (0.0, -1.0, float("nan"), True, "2"):
+        with pytest.raises(nonholo.InputError, match="time-scaling factor"):
+            p.scaled(bad)
+
+
+def test_retimed_holds_the_limits_or_says_which_it_passes(planar_2r):
+    """check.retimed: slower is the scaled plan; faster within the bounds too; beyond them,
+    or at the opposite rate, or from rest, a NoPlanError that says why."""
+    from nonholo.check import kappa_bounds, retimed
+
+    p = nonholo.plan(planar_2r, [0.2, 0.3], [0.524, 1.571], start_rate=0.5)
+    ka, kb = kappa_bounds(p)
+    assert ka >= p.kappa_a and kb >= p.kappa_b
+    slow = retimed(p, 0.45)
+    assert slow.kappa_a == pytest.approx(0.9 * p.kappa_a) and slow.start_rate == 0.45
+    head = min(ka / p.kappa_a, kb / p.kappa_b)  # the headroom the search left
+    assert 1.0 < head < 1.1
+    fast = retimed(p, 0.5 * (1.0 + 0.5 * (head - 1.0)))
+    assert fast.durations.total < p.durations.total
+    with pytest.raises(nonholo.NoPlanError, match="bound"):
+        retimed(p, 0.5 * head * 1.01)
+    with pytest.raises(nonholo.NoPlanError, match="no time-scaling"):
+        retimed(p, -0.5)
+    rest = nonholo.plan(planar_2r, [0.2, 0.3], [0.524, 1.571])
+    with pytest.raises(nonholo.NoPlanError, match="at rest"):
+        retimed(rest, 0.3)

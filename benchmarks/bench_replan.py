@@ -11,7 +11,10 @@ further, turning 4 % faster: beyond the loop's 0.02 tolerance, so the loop plans
 - *whole, full check*: the whole turning search and the full check (exactness and open-loop
   sensitivity);
 - *whole, exactness*: the same search, the check of exactness alone (the closed loop's);
-- *near*: the search about the plan made ahead (``near=``), the check of exactness alone.
+- *near*: the search about the plan made ahead (``near=``), the check of exactness alone;
+- the same two from a state off the other way (0.03 rad behind, 4 % slower): *near*, and
+  *re-timed*: the plan made ahead scaled to the measured rate (``check.retimed``, no search)
+  and its check of exactness, what the loop does when the passive joint is behind.
 
 Printed: the median and worst wall time of each, their ratios to the first, and how the near
 plans' totals compare with the whole search's (a local search finds the nearby optimum).
@@ -70,6 +73,15 @@ def _timed(fn) -> tuple[float, object]:  # noqa: ANN001
     return statistics.median(walls), out
 
 
+def _retimed(plan, rate: float):  # noqa: ANN001, ANN202 - a nonholo.Plan, or None
+    """The loop's re-time of a plan made ahead: scaled to ``rate``, its check of exactness."""
+    from nonholo.check import passes, retimed, verify
+
+    new = retimed(plan, rate)
+    chk = verify(new, sensitivity=False)
+    return new.with_check(chk) if passes(chk) else None
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--goals", type=int, default=5, help="grid of N x N goals (default 5)")
@@ -88,17 +100,29 @@ def main() -> None:
         full = _timed(lambda: planner.replan(plan, measured, **{**base, "sensitivity": True}))
         exact = _timed(lambda: planner.replan(plan, measured, **base))
         near = _timed(lambda: planner.replan(plan, measured, **{**base, "near": ahead}))
-        rows.append((full, exact, near))
+        behind = start.copy()
+        behind[arm.p] -= 0.03 * np.sign(kw["start_rate"])
+        slow = {**kw, "start_rate": 0.96 * kw["start_rate"], "near": ahead}
+        near_b = _timed(lambda: planner.replan(plan, behind, **slow))
+        again = _timed(lambda: _retimed(ahead, slow["start_rate"]))
+        rows.append((full, exact, near, near_b, again))
         print(f"\r{k}/{len(calls)} re-planned", end="", flush=True)
     print("\n")
-    walls = np.array([[r[0][0], r[1][0], r[2][0]] for r in rows]) * 1e3
+    walls = np.array([[r[j][0] for j in range(5)] for r in rows]) * 1e3
     print(f"{'re-plan from the measured state':<34}{'median (ms)':>13}{'worst (ms)':>12}"
           f"{'ratio (median)':>16}{'within 50 ms':>14}")
-    for j, name in enumerate(("whole, full check", "whole, exactness", "near, exactness")):
+    for j, name in enumerate(("whole, full check", "whole, exactness", "near, exactness",
+                              "behind: near, exactness", "behind: re-timed, exactness")):
         ratio = statistics.median(walls[:, j] / walls[:, 0])
         within = 100.0 * float((walls[:, j] <= 50.0).mean())
         print(f"{name:<34}{np.median(walls[:, j]):>13.1f}{walls[:, j].max():>12.1f}"
               f"{ratio:>16.2f}{within:>12.1f} %")
+    ok = sum(1 for r in rows if r[4][1] is not None)
+    pair = [(r[4][1].durations.total, r[3][1].durations.total) for r in rows
+            if r[4][1] is not None and r[3][1] is not None]
+    print(f"\nbehind: re-timed in {ok} of {len(rows)} (the rest pass a limit when slower, "
+          "or fail their check)" + (f"; re-timed / near total: median "
+                                   f"{np.median([a / b for a, b in pair]):.4f}" if pair else ""))
     both = [(r[2][1].durations.total, r[1][1].durations.total) for r in rows
             if r[1][1] is not None and r[2][1] is not None]
     local = sum(1 for r in rows if r[2][1] is not None and "near a seed" in r[2][1].search.method)

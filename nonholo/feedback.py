@@ -603,8 +603,9 @@ class Replan:
         remaining: The time to the goal it predicts from ``t``, s (inf: none).
         used: Whether the controller went on with it.
         budget: The time the loop gave its computation before the result was needed, s:
-            the latency, or for a plan made ahead the time left in the swing. A wall time
-            beyond it would delay the arm by the difference.
+            the latency, for a plan made ahead the time left in the swing and the latency,
+            for a re-timed one the time until it starts. A wall time beyond it would delay
+            the arm by the difference.
     """
 
     t: float

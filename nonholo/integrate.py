@@ -379,6 +379,13 @@ def _rk4(robot: UnderactuatedRobot, jobs: list[SwingJob], integrator: RK4
             rnea(np.asfortranarray(Q.reshape(K * B, nq).T), np.zeros_like(E), E, M_p)
             m_pp = -M_p[p].reshape(K, B)  # negated: Eq. 8 is −τ_p / m_pp
         A[:, :, r.a] = ddf[:, :, None] * delta[None]
+        if B == 1:  # one swing: the same steps on Python floats (a fifth of the overhead)
+            Y[:, 0] = _rk4_one(r, Q[:, 0], V[:, 0], A[:, 0], m_pp[:, 0], iq, circ,
+                               H[k0:k1, 0], kinky[k0 + 1:k1 + 1], per, float(Y[0, 0]),
+                               float(Y[1, 0]), YT[k0 + 1:k1 + 1, :, 0], D_start[k0:k1, 0],
+                               D_end[k0 + 1:k1 + 1, 0])
+            calls += 4 * (k1 - k0) + int(kinky[k0 + 1:k1 + 1].sum())
+            continue
         # Per stage: Fortran-ordered (nq, B) views and the passive rows a stage writes.
         Qt, Vt, At = [Q[j].T for j in range(K)], [V[j].T for j in range(K)], [A[j].T for j in range(K)]
         rows = [Q[j, :, iq] for j in range(K)]
@@ -445,6 +452,51 @@ def _rk4(robot: UnderactuatedRobot, jobs: list[SwingJob], integrator: RK4
     return out, calls
 
 
+
+
+def _rk4_one(robot: UnderactuatedRobot, Q: np.ndarray, V: np.ndarray, A: np.ndarray,
+             m_pp: np.ndarray, iq: int, circ: bool, H: np.ndarray, kinky: np.ndarray,
+             per: int, y0: float, y1: float, YT: np.ndarray, D_start: np.ndarray,
+             D_end: np.ndarray) -> tuple[float, float]:
+    """The steps of :func:`_rk4` for a single swing (B = 1), with its stage buffers Q, V, A
+    ((K, nq), (K, n), (K, n): the active rows filled) and m_pp (K,, negated): the same
+    arithmetic in the same order on floats, one ``pinocchio.rnea`` per stage. Fills YT
+    (steps, 2), D_start (steps,) and D_end (steps,: where ``kinky``) in place; returns the
+    final (θ_p, dθ_p/ds)."""
+    import math
+
+    model, data, p = robot.model0, robot.data0, robot.p
+    rnea = pin.rnea
+    mpp = m_pp.tolist()
+    qs, vs, as_ = list(Q), list(V), list(A)
+
+    def acc(j: int, th: float, dth: float) -> float:
+        q, v = qs[j], vs[j]
+        if circ:
+            q[iq] = math.cos(th)
+            q[iq + 1] = math.sin(th)
+        else:
+            q[iq] = th
+        v[p] = dth
+        return float(rnea(model, data, q, v, as_[j])[p]) / mpp[j]
+
+    for k, h in enumerate(H.tolist()):
+        j = per * k
+        hh, h6 = 0.5 * h, h / 6.0
+        f1 = acc(j, y0, y1)
+        a2, b2 = y0 + y1 * hh, y1 + f1 * hh
+        f2 = acc(j + 1, a2, b2)
+        a3, b3 = y0 + b2 * hh, y1 + f2 * hh
+        f3 = acc(j + 1, a3, b3)
+        a4, b4 = y0 + b3 * h, y1 + f3 * h
+        f4 = acc(j + 2, a4, b4)
+        y0 += ((b2 + b3) * 2.0 + y1 + b4) * h6
+        y1 += ((f2 + f3) * 2.0 + f1 + f4) * h6
+        D_start[k] = f1
+        YT[k, 0], YT[k, 1] = y0, y1
+        if kinky[k]:  # the arriving side of a kink (and the end)
+            D_end[k] = acc(j + 2, y0, y1)
+    return y0, y1
 
 
 class Eq8:

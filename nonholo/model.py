@@ -148,6 +148,7 @@ class UnderactuatedRobot:
         self._circ = np.flatnonzero(nq == 2)
         self._circ_q = iq[self._circ]
         self.continuous = nq == 2
+        self._lower = np.tril_indices(self.n, -1)  # M's lower triangle, from the upper
 
         if passive not in self.joint_names:
             raise InputError(
@@ -256,8 +257,9 @@ class UnderactuatedRobot:
 
     def mass_matrix(self, theta: np.ndarray) -> np.ndarray:
         """M(θ) of Eq. 1–2, (n, n), kg m² (kg for prismatic rows), by Pinocchio's CRBA."""
-        M = pin.crba(self.model0, self.data0, self.configuration(theta))
-        return np.triu(M) + np.triu(M, 1).T
+        M = pin.crba(self.model0, self.data0, self.configuration(theta)).copy()
+        M[self._lower] = M.T[self._lower]  # CRBA fills the upper triangle
+        return M
 
     def coriolis(self, theta: np.ndarray, dtheta: np.ndarray) -> np.ndarray:
         """b(θ, θ̇) of Eq. 3 (Coriolis and centrifugal, no gravity), (n,), N m."""

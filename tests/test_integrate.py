@@ -8,6 +8,7 @@ from scipy.integrate import solve_ivp
 
 import nonholo
 from nonholo.integrate import integrate_swing
+from nonholo.profiles import Cycloid
 from nonholo.swing import Swing
 
 SWING = Swing(np.array([0.0]), np.array([-0.541]))
@@ -72,6 +73,34 @@ def test_batch_equals_one_by_one(planar_2r):
                               integrator=nonholo.RK4(64))
         np.testing.assert_allclose(batch.theta[k], one.theta[0], rtol=0, atol=1e-13)
         np.testing.assert_allclose(batch.dtheta[k], one.dtheta[0], rtol=0, atol=1e-13)
+
+
+@pytest.mark.parametrize("backward", [False, True])
+def test_a_single_swing_gives_the_batch_numbers(planar_2r, backward):
+    """One swing is stepped on floats (a path of its own): the same table as in a batch of
+    several, both ways, from a turning start, on a bang-bang profile's kink (both one-sided
+    d²θ_p/ds²) and with m_pp varying along the swing (planar_3r, passive joint in the
+    middle)."""
+    from nonholo.profiles import BangBang
+
+    planar_3r = nonholo.load("planar_3r")
+    cases = [(planar_2r, np.array([[-0.541], [0.8]]), Cycloid()),
+             (planar_2r, np.array([[-0.541], [0.8]]), BangBang(0.3)),
+             (planar_3r, np.array([[0.4, -0.9], [1.1, 0.3]]), Cycloid())]
+    for robot, ends, prof in cases:
+        starts = np.zeros_like(ends)
+        batch = integrate_swing(robot, Swing(starts, ends, prof), np.array([0.3, -0.2]),
+                                backward=backward, integrator=nonholo.RK4(40),
+                                rate0=np.array([0.0, 0.7]))
+        for k, rate0 in enumerate((0.0, 0.7)):
+            one = integrate_swing(robot, Swing(starts[k], ends[k], prof), [0.3, -0.2][k],
+                                  backward=backward, integrator=nonholo.RK4(40), rate0=rate0)
+            for name in ("theta", "dtheta", "ddtheta", "ddtheta_left"):
+                a, b = getattr(batch, name), getattr(one, name)
+                if a is None:
+                    assert b is None and not prof.kinks
+                    continue
+                np.testing.assert_allclose(b[0], a[k], rtol=0, atol=1e-12, err_msg=name)
 
 
 def test_stored_table_obeys_eq8(planar_2r):

@@ -13,8 +13,9 @@ further, turning 4 % faster: beyond the loop's 0.02 tolerance, so the loop plans
 - *whole, exactness*: the same search, the check of exactness alone (the closed loop's);
 - *near*: the search about the plan made ahead (``near=``), the check of exactness alone;
 - the same two from a state off the other way (0.03 rad behind, 4 % slower): *near*, and
-  *re-timed*: the plan made ahead scaled to the measured rate (``check.retimed``, no search)
-  and its check of exactness, what the loop does when the passive joint is behind.
+  *re-timed*: the plan made ahead scaled to the measured rate (``check.Retiming``, prepared
+  with the plan made ahead; no search, its check scaled alike), what the loop does at the
+  swing's end when the passive joint is behind.
 
 Printed: the median and worst wall time of each, their ratios to the first, and how the near
 plans' totals compare with the whole search's (a local search finds the nearby optimum).
@@ -31,6 +32,7 @@ import numpy as np
 
 import nonholo
 import nonholo.planner as planner
+from nonholo.check import Retiming
 from nonholo.simulate import simulate
 
 CASES = [(0.05, 0.05), (-0.10, -0.05)]
@@ -73,13 +75,13 @@ def _timed(fn) -> tuple[float, object]:  # noqa: ANN001
     return statistics.median(walls), out
 
 
-def _retimed(plan, rate: float):  # noqa: ANN001, ANN202 - a nonholo.Plan, or None
-    """The loop's re-time of a plan made ahead: scaled to ``rate``, its check of exactness."""
-    from nonholo.check import passes, retimed, verify
+def _retimed(ready, rate: float):  # noqa: ANN001, ANN202 - a check.Retiming; a Plan or None
+    """The loop's re-time at the swing's end of a plan made ahead (its Retiming prepared
+    then): scaled to ``rate``, its check scaled alike."""
+    from nonholo.check import passes
 
-    new = retimed(plan, rate)
-    chk = verify(new, sensitivity=False)
-    return new.with_check(chk) if passes(chk) else None
+    new = ready.at(rate)
+    return new if passes(new.check) else None
 
 
 def main() -> None:
@@ -104,7 +106,8 @@ def main() -> None:
         behind[arm.p] -= 0.03 * np.sign(kw["start_rate"])
         slow = {**kw, "start_rate": 0.96 * kw["start_rate"], "near": ahead}
         near_b = _timed(lambda: planner.replan(plan, behind, **slow))
-        again = _timed(lambda: _retimed(ahead, slow["start_rate"]))
+        ready = Retiming(ahead)  # during the swing, with the plan made ahead
+        again = _timed(lambda: _retimed(ready, slow["start_rate"]))
         rows.append((full, exact, near, near_b, again))
         print(f"\r{k}/{len(calls)} re-planned", end="", flush=True)
     print("\n")

@@ -236,37 +236,55 @@ def limit_excess(plan: Plan) -> tuple[float, str]:
     """By how much the sampled motion exceeds its velocity, acceleration and torque limits,
     as the factor the time-scaling must slow down by (velocities scale as κ, accelerations and
     torques as κ²; 1 when within them), and which limit it is."""
-    r, cons = plan.robot, plan.constraints
-    T = plan.durations.total
-    smp = plan.sample_rate(min(LIMIT_RATE, MAX_CHECK_SAMPLES / max(T, 1e-12)))
-    worst, name = 1.0, ""
-    a = r.a
-    for what, value, limit, power, joints in (
-            ("velocity", np.abs(smp.dq), cons.velocity, 1.0, np.arange(r.n)),
-            ("acceleration", np.abs(smp.ddq[:, a]), cons.acceleration, 2.0, a)):
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.where(np.isfinite(limit), value / limit, 0.0).max(axis=0)
-        j = int(np.argmax(ratio))
-        factor = float(ratio[j]) ** (1.0 / power)
-        if factor > worst:
-            worst, name = factor, f"{what} of {r.joint_names[joints[j]]}"
-    # Torques are τ = κ² T + G: where one passes its limit, slowing by f (T/f² + G) holds it
-    # once f² >= |T| / (τ_max − |G|); gravity alone beyond the limit: no f does.
-    limit = cons.torque
-    if np.isfinite(limit).any():
-        tau = smp.tau[:, a]
-        G = (r.rnea(smp.q, np.zeros_like(smp.q), np.zeros_like(smp.q))[:, a] if r.gravity
-             else np.zeros_like(tau))
-        over = np.abs(tau) > limit
-        with np.errstate(divide="ignore", invalid="ignore"):
-            need = np.where(over, np.abs(tau - G) / (limit - np.abs(G)), 0.0)
-        need = np.where(over & (np.abs(G) >= limit), np.inf, need)
-        if over.any():
-            k, j = np.unravel_index(int(np.argmax(need)), need.shape)
-            factor = float(np.sqrt(need[k, j]))
-            if factor > worst:
-                worst, name = factor, f"torque of {r.joint_names[a[j]]}"
-    return worst, name
+    return _LimitSamples(plan).excess(1.0)
+
+
+class _LimitSamples:
+    """The plan's motion sampled for :func:`limit_excess`, at ``oversample`` × its rate, so
+    that :meth:`excess` answers for the plan ``factor`` times as fast (up to ``oversample``)
+    at that rate without sampling it again: its rates are f × these, its accelerations f² ×,
+    its torques f² (τ − G) + G (G the gravity torques at the same angles)."""
+
+    def __init__(self, plan: Plan, oversample: float = 1.0) -> None:
+        r, self.cons = plan.robot, plan.constraints
+        self.robot = r
+        T = plan.durations.total
+        smp = plan.sample_rate(oversample * min(LIMIT_RATE, MAX_CHECK_SAMPLES / max(T, 1e-12)))
+        a = r.a
+        self.dq, self.ddq, self.tau = np.abs(smp.dq), np.abs(smp.ddq[:, a]), smp.tau[:, a]
+        self.G = (r.rnea(smp.q, np.zeros_like(smp.q), np.zeros_like(smp.q))[:, a]
+                  if r.gravity else np.zeros_like(self.tau))
+
+    def excess(self, factor: float) -> tuple[float, str]:
+        """:func:`limit_excess` of the plan ``factor`` times as fast."""
+        r, cons, f = self.robot, self.cons, float(factor)
+        worst, name = 1.0, ""
+        a = r.a
+        for what, value, limit, power, joints in (
+                ("velocity", f * self.dq, cons.velocity, 1.0, np.arange(r.n)),
+                ("acceleration", f * f * self.ddq, cons.acceleration, 2.0, a)):
+            with np.errstate(divide="ignore", invalid="ignore"):
+                ratio = np.where(np.isfinite(limit), value / limit, 0.0).max(axis=0)
+            j = int(np.argmax(ratio))
+            k = float(ratio[j]) ** (1.0 / power)
+            if k > worst:
+                worst, name = k, f"{what} of {r.joint_names[joints[j]]}"
+        # Torques are τ = κ² T + G: where one passes its limit, slowing by f (T/f² + G) holds it
+        # once f² >= |T| / (τ_max − |G|); gravity alone beyond the limit: no f does.
+        limit = cons.torque
+        if np.isfinite(limit).any():
+            G = self.G
+            tau = f * f * (self.tau - G) + G
+            over = np.abs(tau) > limit
+            with np.errstate(divide="ignore", invalid="ignore"):
+                need = np.where(over, np.abs(tau - G) / (limit - np.abs(G)), 0.0)
+            need = np.where(over & (np.abs(G) >= limit), np.inf, need)
+            if over.any():
+                k_, j = np.unravel_index(int(np.argmax(need)), need.shape)
+                k = float(np.sqrt(need[k_, j]))
+                if k > worst:
+                    worst, name = k, f"torque of {r.joint_names[a[j]]}"
+        return worst, name
 
 
 def held(plan: Plan, tries: int = 4) -> Plan:
@@ -318,37 +336,70 @@ def kappa_bounds(plan: Plan) -> tuple[float, float]:
     return out[0], out[1]
 
 
+#: :class:`Retiming` samples the plan for the limits at up to this many times their rate (a
+#: faster re-time beyond it samples the faster plan afresh).
+RETIME_OVERSAMPLE = 2.0
+
+
+class Retiming:
+    """A plan from a turning start, made ready to be re-timed to other start rates
+    (:func:`retimed`) at the cost of a few array operations each: its factors' bounds
+    (:func:`kappa_bounds`) and its motion sampled for the limits are computed here once (what
+    a closed loop does with a plan made ahead, before the rate it is re-timed to is measured).
+    The re-timed plans carry the plan's check scaled (:meth:`~nonholo.results.Check.scaled`).
+
+    Raises:
+        NoPlanError: the plan starts at rest.
+    """
+
+    def __init__(self, plan: Plan) -> None:
+        if not plan.start_rate:
+            raise NoPlanError("the plan starts at rest: only a plan from a turning passive "
+                              "joint is re-timed to another start rate")
+        self.plan = plan
+        #: The largest κ_A and κ_B the constraints allow (1/s), and the largest factor.
+        self.bounds = kappa_bounds(plan)
+        self.fastest = min(self.bounds[0] / plan.kappa_a, self.bounds[1] / plan.kappa_b)
+        self._oversample = min(max(1.0, self.fastest), RETIME_OVERSAMPLE)
+        self._limits = _LimitSamples(plan, self._oversample)
+
+    def at(self, start_rate: float) -> Plan:
+        """The plan for the passive joint turning at ``start_rate`` (rad/s): see
+        :func:`retimed`."""
+        plan = self.plan
+        factor = float(start_rate) / plan.start_rate
+        if not (np.isfinite(factor) and factor > 0):
+            raise NoPlanError(f"the passive joint turns at {float(start_rate):.4g} rad/s, the "
+                              f"plan's start at {plan.start_rate:.4g} rad/s: no time-scaling "
+                              "of it starts there")
+        new = plan.scaled(factor)
+        for which, k, bound in (("A", new.kappa_a, self.bounds[0]),
+                                ("B", new.kappa_b, self.bounds[1])):
+            if k > bound * (1.0 + LIMIT_MARGIN):
+                raise NoPlanError(f"re-timed to {float(start_rate):.4g} rad/s, Swing {which}'s "
+                                  f"factor {k:.4g} passes its bound {bound:.4g} 1/s")
+        worst, name = (self._limits.excess(factor) if factor <= self._oversample
+                       else limit_excess(new))
+        if worst > 1.0 + LIMIT_MARGIN:
+            raise NoPlanError(f"re-timed to {float(start_rate):.4g} rad/s, the sampled motion "
+                              f"passes the {name} limit by {100.0 * (worst - 1.0):.3g} %")
+        return new
+
+
 def retimed(plan: Plan, start_rate: float) -> Plan:
     """A plan from a turning start, for the passive joint turning at ``start_rate`` (rad/s)
     instead: ``plan.scaled(start_rate / plan.start_rate)`` (exact, see
-    :meth:`~nonholo.results.Plan.scaled`), from the same start posture. What a closed loop
-    does with a plan made ahead from a predicted state when the passive joint turns at
-    another rate: no search. Its check is not carried over (see :func:`verify`).
+    :meth:`~nonholo.results.Plan.scaled`; its check scaled alike), from the same start
+    posture. What a closed loop does with a plan made ahead from a predicted state when the
+    passive joint turns at another rate: no search. To re-time one plan to several rates,
+    :class:`Retiming` does the common work once.
 
     Raises:
         NoPlanError: the plan starts at rest, the rates have opposite signs, or the re-timed
             plan passes a limit (its factors beyond :func:`kappa_bounds`, or its sampled
             motion beyond a limit, :func:`limit_excess`); it names the limit.
     """
-    if not plan.start_rate:
-        raise NoPlanError("the plan starts at rest: only a plan from a turning passive joint "
-                          "is re-timed to another start rate")
-    factor = float(start_rate) / plan.start_rate
-    if not (np.isfinite(factor) and factor > 0):
-        raise NoPlanError(f"the passive joint turns at {float(start_rate):.4g} rad/s, the "
-                          f"plan's start at {plan.start_rate:.4g} rad/s: no time-scaling of "
-                          "it starts there")
-    new = plan.scaled(factor)
-    ka, kb = kappa_bounds(new)
-    for which, k, bound in (("A", new.kappa_a, ka), ("B", new.kappa_b, kb)):
-        if k > bound * (1.0 + LIMIT_MARGIN):
-            raise NoPlanError(f"re-timed to {float(start_rate):.4g} rad/s, Swing {which}'s "
-                              f"factor {k:.4g} passes its bound {bound:.4g} 1/s")
-    worst, name = limit_excess(new)
-    if worst > 1.0 + LIMIT_MARGIN:
-        raise NoPlanError(f"re-timed to {float(start_rate):.4g} rad/s, the sampled motion "
-                          f"passes the {name} limit by {100.0 * (worst - 1.0):.3g} %")
-    return new
+    return Retiming(plan).at(start_rate)
 
 
 def binding(plan: Plan, problem: Problem) -> dict[str, str]:

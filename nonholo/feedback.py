@@ -40,7 +40,8 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InputError
+from .check import Retiming, passes
+from .errors import InputError, NoPlanError
 from .estimate import AngleHistory, Observer, window
 from .integrate import PassivePath, QuinticSpline, _as_batch, integrate_swing
 from .model import UnderactuatedRobot
@@ -475,7 +476,9 @@ class Landing:
             it is **re-timed** to the measured state when it can be: with the active joints
             at rest the passive joint keeps its rate, so it reaches the plan's start angle
             at a time known at the measurement, and the plan scaled to the measured rate
-            (:meth:`~nonholo.results.Plan.scaled`, exact) starts there, if that is at least
+            (:meth:`~nonholo.results.Plan.scaled`, exact, its check scaled alike; the bounds
+            and the samples of its limits prepared with the plan made ahead,
+            :class:`~nonholo.check.Retiming`: about a millisecond) starts there, if that is at least
             ``latency`` and at most ``latency`` + ``wait_margin`` later and the faster plan
             (a passive joint faster than predicted) holds the limits. Otherwise it is taken
             as it is when the measured passive angle and rate are within ``ahead_tolerance``
@@ -677,8 +680,8 @@ class LandingController:
         self._b_done: float | None = None
         self._prev: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None
         #: Swing C planned ahead: (plan, predicted θ_p and θ̇_p, predicted end time, replans
-        #: index), and the swing it was planned in.
-        self._ahead: tuple[Plan, float, float, float, int] | None = None
+        #: index, its Retiming), and the swing it was planned in.
+        self._ahead: tuple[Plan, float, float, float, int, Retiming | None] | None = None
         self._ahead_of: _SwingRun | None = None
         #: With a measurement resolution: the angles' history, its line window and centred
         #: half-width (s, set at the first sample from the control period), when the line
@@ -736,7 +739,6 @@ class LandingController:
         nearby turning state); (None, wall) when there is none."""
         import time
 
-        from .errors import NoPlanError
         from .planner import replan
 
         start = np.array(theta, dtype=float)
@@ -865,9 +867,13 @@ class LandingController:
         new, _ = self._replan(end, rate, active=cur.intermediate, latency=lead)
         if new is None:
             return
+        try:  # what the re-time at the swing's end needs, computed now
+            retiming: Retiming | None = Retiming(new)
+        except NoPlanError:
+            retiming = None
         self.replans.append(Replan(t, "swing c ahead", time.perf_counter() - began,
                                    left + lead + new.durations.total, False, left + lead))
-        self._ahead = (new, theta_p, rate, t + left, len(self.replans) - 1)
+        self._ahead = (new, theta_p, rate, t + left, len(self.replans) - 1, retiming)
 
     def _after_swing(self, t: float, theta: np.ndarray, dtheta: np.ndarray) -> bool:
         """At the end of a swing before Swing B: identify, re-integrate Swing B, wait or
@@ -887,10 +893,11 @@ class LandingController:
         if self.swing_c >= cfg.max_swing_c or (np.isfinite(t_wait) and wait <= cfg.wait_margin):
             return False
         # The plan made ahead: re-timed to the measured state, or as it is within tolerance.
-        t_ahead, taken = np.inf, None
+        t_ahead, taken, as_is = np.inf, None, None
         if ahead is not None:
-            early, theta_p, rate_p, t_end, index = ahead
-            again = self._retimed(early, t, theta, rate)
+            early, theta_p, rate_p, t_end, index, retiming = ahead
+            as_is = (early, t_end + cfg.latency + cfg.ahead_slack, index, None)
+            again = self._retimed(retiming, t, theta, rate) if retiming is not None else None
             if again is not None:
                 plan_c, begin, wall = again
                 t_ahead = begin - t + plan_c.durations.total
@@ -900,9 +907,8 @@ class LandingController:
             else:
                 off = float(theta[r.p]) - (theta_p + rate_p * (t - t_end))
                 if max(abs(off), abs(rate - rate_p)) <= cfg.ahead_tolerance:
-                    begin = t_end + cfg.latency + cfg.ahead_slack
-                    t_ahead = begin - t + early.durations.total
-                    taken = (early, begin, index, None)
+                    t_ahead = as_is[1] - t + early.durations.total
+                    taken = as_is
             if taken is not None:
                 # Taken when it beats the wait and is no longer than the motion it replaces
                 # (a longer one may be a poor optimum of its predicted start, e.g. a turn
@@ -918,10 +924,9 @@ class LandingController:
         new, wall = self._replan(theta, rate, active=cur.intermediate,
                                  near=ahead[0] if ahead is not None else None)
         t_c = cfg.latency + new.durations.total if new is not None else np.inf
-        if ahead is not None and t_ahead <= t_c:  # (also when nothing else was found)
+        if as_is is not None and t_ahead <= t_c:  # (also when nothing else was found)
             self.replans.append(Replan(t, "swing c", wall, t_c, False, cfg.latency))
-            return self._take_ahead(*(taken or (ahead[0], ahead[3] + cfg.latency
-                                                + cfg.ahead_slack, ahead[4], None)))
+            return self._take_ahead(*(taken or as_is))
         take = new is not None and t_c + cfg.wait_margin < t_wait
         self.replans.append(Replan(t, "swing c", wall, t_c, take, cfg.latency))
         if take:
@@ -940,17 +945,15 @@ class LandingController:
         self._use(plan, begin)
         return True
 
-    def _retimed(self, early: Plan, t: float, theta: np.ndarray, rate: float
+    def _retimed(self, retiming: Retiming, t: float, theta: np.ndarray, rate: float
                  ) -> tuple[Plan, float, float] | None:
         """The Swing C planned ahead re-timed to the measured passive state, no search
-        (see :class:`Landing`): (plan, when it starts, the wall time), or None where it
-        cannot be (the start too soon or too late, a limit passed, its check failed)."""
+        (see :class:`Landing`; its check carried over, scaled: the same simulation in scaled
+        time): (plan, when it starts, the wall time), or None where it cannot be (the start
+        too soon or too late, a limit passed, its check failed)."""
         import time
 
-        from .check import passes, retimed, verify
-        from .errors import NoPlanError
-
-        cfg, p = self.settings, self.robot.p
+        cfg, p, early = self.settings, self.robot.p, retiming.plan
         began = time.perf_counter()
         if not rate or rate * early.start_rate <= 0:
             return None
@@ -958,15 +961,14 @@ class LandingController:
         if not cfg.latency <= lead <= cfg.latency + cfg.wait_margin:
             return None
         try:
-            new = retimed(early, rate)
+            new = retiming.at(rate)
         except NoPlanError:
             return None
         if new.durations.free < min(cfg.min_free, early.durations.free) * (1.0 - 1e-9):
             return None  # faster, its free rotation below the loop's shortest
-        chk = verify(new, sensitivity=False)
-        if not passes(chk):
+        if new.check is None or not passes(new.check):
             return None
-        return new.with_check(chk), t + lead, time.perf_counter() - began
+        return new, t + lead, time.perf_counter() - began
 
     def _after_b(self, t: float, theta: np.ndarray, dtheta: np.ndarray) -> bool:
         """Swing B is over: landed, or a corrective motion. True when one was taken up."""

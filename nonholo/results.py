@@ -124,6 +124,21 @@ class Check:
     def summary(self) -> dict[str, float | int | bool | None]:
         return {**dataclasses.asdict(self), "sensitive": self.sensitive}
 
+    def scaled(self, factor: float) -> Check:
+        """The check of the plan ``factor`` times as fast (:meth:`Plan.scaled`), without
+        simulating it again: the same multiple shooting with every segment's time divided by
+        ``factor``. Time-scaling commutes with it exactly: the scaled motion's torques are
+        τ' = f² (τ − g) + g, so ABA gives θ̈' = f² θ̈ at the same angles with θ̇' = f θ̇, and
+        every RK4 stage of a segment ``factor`` times as short is the original's, its rate
+        rows × f. So ``defect`` (rad) is the same, ``defect_rate`` × f, and the passive
+        torque residual × f² (no gravity acts on the passive joint, Sec. 2). The sensitivity
+        fields are NaN: a replay of torques sampled at a fixed rate does not scale."""
+        f = float(factor)
+        nan = float("nan")
+        return dataclasses.replace(
+            self, residual_max=self.residual_max * f * f, defect_rate=self.defect_rate * f,
+            final_error=nan, final_rate=nan, amplification=nan, replay_error=nan)
+
 
 @dataclass(frozen=True)
 class PolishReport:
@@ -214,9 +229,9 @@ class Plan:
         so Eq. 11 holds). Exact: Eq. 8 contains no κ, so the s-tables hold for every factor.
         From a turning start the start rate scales too (Swing A's table starts from
         dθ_p/ds = ``start_rate`` / κ_A): this is the plan from the same posture with the
-        passive joint turning ``factor`` times as fast. Neither its limits nor its check are
-        carried over (``check`` is None): see :func:`~nonholo.check.held` and
-        :func:`~nonholo.check.verify`.
+        passive joint turning ``factor`` times as fast. Its limits are not carried over (see
+        :func:`~nonholo.check.held`); its check of exactness is, scaled alike
+        (:meth:`Check.scaled`: the same simulation in scaled time; no sensitivity).
 
         Raises:
             InputError: ``factor`` is not a positive finite number, or the plan is polished
@@ -234,7 +249,8 @@ class Plan:
         return dataclasses.replace(
             self, kappa_a=self.kappa_a * f, kappa_b=self.kappa_b * f,
             passive_rate=self.passive_rate * f, start_rate=self.start_rate * f,
-            durations=Durations(d.swing_a / f, d.free / f, d.swing_b / f), check=None)
+            durations=Durations(d.swing_a / f, d.free / f, d.swing_b / f),
+            check=self.check.scaled(f) if self.check is not None else None)
 
     def breaks(self) -> list[float]:
         """Times (s) where the plan's torques may jump: the phases' ends and the kinks of the

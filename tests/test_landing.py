@@ -269,7 +269,7 @@ def test_swing_c_is_planned_ahead_from_the_predicted_end_state(arm, monkeypatch)
 
     def spy(self, t, theta, dtheta):
         if self._ahead is not None:
-            _, theta_p, rate, t_end, _ = self._ahead
+            _, theta_p, rate, t_end, *_ = self._ahead
             seen.append((theta[arm.p] - (theta_p + rate * (t - t_end)), dtheta[arm.p] - rate))
         return after(self, t, theta, dtheta)
 
@@ -328,10 +328,10 @@ def test_the_plan_made_ahead_is_retimed_to_the_measured_passive_state(arm, monke
     got = []
     retime = LandingController._retimed
 
-    def spy(self, early, t, theta, rate):
-        out = retime(self, early, t, theta, rate)
+    def spy(self, retiming, t, theta, rate):
+        out = retime(self, retiming, t, theta, rate)
         if out is not None:
-            got.append((early, out, rate))
+            got.append((retiming.plan, out, rate))
         return out
 
     monkeypatch.setattr(LandingController, "_retimed", spy)

@@ -269,7 +269,8 @@ def test_a_turning_plan_scaled_with_its_start_rate_stays_exact(planar_2r):
     p = nonholo.plan(planar_2r, [0.2, 0.3], [0.524, 1.571], start_rate=0.5)
     q = p.scaled(0.8)
     assert q.start_rate == pytest.approx(0.4) and q.kappa_a == pytest.approx(0.8 * p.kappa_a)
-    assert q.durations.total == pytest.approx(p.durations.total / 0.8) and q.check is None
+    assert q.durations.total == pytest.approx(p.durations.total / 0.8)
+    np.testing.assert_equal(dataclasses.asdict(q.check), dataclasses.asdict(p.check.scaled(0.8)))
     t = np.linspace(0.0, p.durations.total, 41)
     a, b = p.sample(t), q.sample(t / 0.8)
     np.testing.assert_allclose(b.q, a.q, atol=1e-12)
@@ -283,6 +284,57 @@ def test_a_turning_plan_scaled_with_its_start_rate_stays_exact(planar_2r):
     for bad in (0.0, -1.0, float("nan"), True, "2"):
         with pytest.raises(nonholo.InputError, match="time-scaling factor"):
             p.scaled(bad)
+
+
+@pytest.mark.parametrize("factor", [0.6, 1.3])
+def test_a_scaled_plans_check_is_its_own_simulation_in_scaled_time(planar_2r, monkeypatch,
+                                                                   factor):
+    """Check.scaled (what Plan.scaled carries): verify run afresh on the scaled plan, its
+    segments scaled alike, gives the same defects (rates x f) and residual (x f^2)."""
+    import nonholo.check as check
+
+    p = nonholo.plan(planar_2r, [0.2, 0.3], [0.524, 1.571], start_rate=0.5)
+    base = check.verify(p, sensitivity=False)
+    monkeypatch.setattr(check, "SEGMENT", check.SEGMENT / factor)
+    fresh = check.verify(p.scaled(factor), sensitivity=False)
+    carried = base.scaled(factor)
+    assert fresh.segments == carried.segments == base.segments
+    for name in ("defect", "defect_rate", "residual_max"):
+        assert getattr(carried, name) == pytest.approx(getattr(fresh, name), rel=1e-6,
+                                                       abs=1e-13), name
+    assert carried.defect_rate == pytest.approx(factor * base.defect_rate)
+    assert np.isnan(carried.amplification) and carried.sensitive is None
+    assert check.passes(carried)
+
+
+def test_a_retiming_made_ahead_answers_as_retimed_does(planar_2r):
+    """Retiming (the bounds and the samples for the limits computed once): the same plan and
+    check as Plan.scaled, and the limits' excess of each re-timed plan as sampled afresh
+    (velocity, acceleration and torque: here a torque limit binds a little beyond)."""
+    from nonholo.check import Retiming, limit_excess
+
+    free = nonholo.plan(planar_2r, [0.2, 0.3], [0.524, 1.571], start_rate=0.5)
+    tau = float(np.abs(free.sample_rate(2000.0).tau[:, 0]).max())
+    p = nonholo.plan(planar_2r, [0.2, 0.3], [0.524, 1.571], start_rate=0.5,
+                     torque_limits=[1.05 * tau])
+    ready = Retiming(p)
+    assert 1.0 < ready.fastest < 1.5
+    for rate in (0.3, 0.45, 0.5 * (1.0 + 0.5 * (ready.fastest - 1.0))):
+        got = ready.at(rate)
+        f = rate / 0.5
+        np.testing.assert_equal(dataclasses.asdict(got.check),
+                                dataclasses.asdict(p.check.scaled(f)))
+        assert got.start_rate == pytest.approx(rate)
+        assert got.kappa_a == pytest.approx(f * p.kappa_a)
+    for f in (0.7, 1.0, 1.1, 1.3, 1.6):  # beyond the bounds too: the excess named alike
+        fresh, name = limit_excess(p.scaled(f))
+        mine, mine_name = ready._limits.excess(f)
+        assert mine == pytest.approx(fresh, rel=1e-3) and mine_name == name, f
+    assert limit_excess(p.scaled(1.6))[1].startswith("torque")
+    with pytest.raises(nonholo.NoPlanError, match="bound"):
+        ready.at(0.5 * ready.fastest * 1.01)
+    with pytest.raises(nonholo.NoPlanError, match="at rest"):
+        Retiming(nonholo.plan(planar_2r, [0.2, 0.3], [0.524, 1.571]))
 
 
 def test_retimed_holds_the_limits_or_says_which_it_passes(planar_2r):

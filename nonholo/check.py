@@ -33,7 +33,7 @@ import numpy as np
 
 from .collision import CURVATURE_SAFETY, Clearance, Closest
 from .connection import take
-from .constraints import FreeRotation
+from .constraints import FreeRotation, JointLimit, Resolution
 from .errors import InputError, NoPlanError
 from .integrate import RK4
 from .model import UnderactuatedRobot
@@ -323,8 +323,6 @@ def kappa_bounds(plan: Plan) -> tuple[float, float]:
     bounds and those read off its own s-tables (Resolution.FINE, as the search bounds its
     finalists), κ_A's with the free rotation's. The plan times ``factor`` (:meth:`Plan.scaled`)
     holds them while ``factor`` × its factors stays within these."""
-    from .constraints import Resolution
-
     cons, out = plan.constraints, []
     for swing, path, which in ((plan.swing_a, plan.path_a, "a"), (plan.swing_b, plan.path_b,
                                                                     "b")):
@@ -406,8 +404,6 @@ def binding(plan: Plan, problem: Problem) -> dict[str, str]:
     """What sets each phase's speed: the constraint whose bound the swing's factor reaches
     (per joint for the per-joint limits), or "Eq. 11" for the swing whose factor follows from
     the other's; the free rotation's rate is Swing A's."""
-    from .constraints import JointLimit, Resolution
-
     r, cons = plan.robot, plan.constraints
     out: dict[str, str] = {}
     for key, swing, path, kappa, which in (("swing_a", plan.swing_a, plan.path_a, plan.kappa_a,

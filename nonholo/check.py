@@ -241,9 +241,11 @@ def limit_excess(plan: Plan) -> tuple[float, str]:
 
 class _LimitSamples:
     """The plan's motion sampled for :func:`limit_excess`, at ``oversample`` × its rate, so
-    that :meth:`excess` answers for the plan ``factor`` times as fast (up to ``oversample``)
-    at that rate without sampling it again: its rates are f × these, its accelerations f² ×,
-    its torques f² (τ − G) + G (G the gravity torques at the same angles)."""
+    that :meth:`excess` answers for the plan ``factor`` times as fast without sampling it
+    again (its rates are f × these, its accelerations f² ×, its torques f² (τ − G) + G, G the
+    gravity torques at the same angles): in the faster plan's own time the samples are
+    f × ``oversample`` × the rate apart, as dense as :func:`limit_excess` takes them for any
+    factor from 1 / ``oversample`` up."""
 
     def __init__(self, plan: Plan, oversample: float = 1.0) -> None:
         r, self.cons = plan.robot, plan.constraints
@@ -334,8 +336,9 @@ def kappa_bounds(plan: Plan) -> tuple[float, float]:
     return out[0], out[1]
 
 
-#: :class:`Retiming` samples the plan for the limits at up to this many times their rate (a
-#: faster re-time beyond it samples the faster plan afresh).
+#: :class:`Retiming` samples the plan for the limits at this many times their rate, as densely
+#: as :func:`limit_excess` samples a plan re-timed down to 1 / this of its rate (a slower
+#: re-time is sampled afresh).
 RETIME_OVERSAMPLE = 2.0
 
 
@@ -358,8 +361,7 @@ class Retiming:
         #: The largest κ_A and κ_B the constraints allow (1/s), and the largest factor.
         self.bounds = kappa_bounds(plan)
         self.fastest = min(self.bounds[0] / plan.kappa_a, self.bounds[1] / plan.kappa_b)
-        self._oversample = min(max(1.0, self.fastest), RETIME_OVERSAMPLE)
-        self._limits = _LimitSamples(plan, self._oversample)
+        self._limits = _LimitSamples(plan, RETIME_OVERSAMPLE)
 
     def at(self, start_rate: float) -> Plan:
         """The plan for the passive joint turning at ``start_rate`` (rad/s): see
@@ -376,7 +378,7 @@ class Retiming:
             if k > bound * (1.0 + LIMIT_MARGIN):
                 raise NoPlanError(f"re-timed to {float(start_rate):.4g} rad/s, Swing {which}'s "
                                   f"factor {k:.4g} passes its bound {bound:.4g} 1/s")
-        worst, name = (self._limits.excess(factor) if factor <= self._oversample
+        worst, name = (self._limits.excess(factor) if factor * RETIME_OVERSAMPLE >= 1.0
                        else limit_excess(new))
         if worst > 1.0 + LIMIT_MARGIN:
             raise NoPlanError(f"re-timed to {float(start_rate):.4g} rad/s, the sampled motion "

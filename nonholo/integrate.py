@@ -459,8 +459,10 @@ def _rk4_one(robot: UnderactuatedRobot, Q: np.ndarray, V: np.ndarray, A: np.ndar
              per: int, y0: float, y1: float, YT: np.ndarray, D_start: np.ndarray,
              D_end: np.ndarray) -> tuple[float, float]:
     """The steps of :func:`_rk4` for a single swing (B = 1), with its stage buffers Q, V, A
-    ((K, nq), (K, n), (K, n): the active rows filled) and m_pp (K,, negated): the same
-    arithmetic in the same order on floats, one ``pinocchio.rnea`` per stage. Fills YT
+    ((K, nq), (K, n), (K, n): the active rows filled) and m_pp (K, negated): the same
+    arithmetic in the same order on floats (the batch's numbers to rounding: ``math.cos`` and
+    numpy's may differ in the last bit), one ``pinocchio.rnea`` per stage, whatever kernel
+    and threads the integrator names. Fills YT
     (steps, 2), D_start (steps,) and D_end (steps,: where ``kinky``) in place; returns the
     final (θ_p, dθ_p/ds)."""
     import math

@@ -126,18 +126,23 @@ class Check:
 
     def scaled(self, factor: float) -> Check:
         """The check of the plan ``factor`` times as fast (:meth:`Plan.scaled`), without
-        simulating it again: the same multiple shooting with every segment's time divided by
-        ``factor``. Time-scaling commutes with it exactly: the scaled motion's torques are
+        simulating it again: the original's multiple shooting, in the scaled plan's time (its
+        ``segments`` each :data:`~nonholo.check.SEGMENT` / ``factor`` s long, where a fresh
+        :func:`~nonholo.check.verify` would cut them :data:`~nonholo.check.SEGMENT` long).
+        Time-scaling commutes with it exactly: the scaled motion's torques are
         τ' = f² (τ − g) + g, so ABA gives θ̈' = f² θ̈ at the same angles with θ̇' = f θ̇, and
         every RK4 stage of a segment ``factor`` times as short is the original's, its rate
-        rows × f. So ``defect`` (rad) is the same, ``defect_rate`` × f, and the passive
-        torque residual × f² (no gravity acts on the passive joint, Sec. 2). The sensitivity
-        fields are NaN: a replay of torques sampled at a fixed rate does not scale."""
+        rows × f. So ``defect`` (rad) is the same, ``defect_rate`` × f, the passive torque
+        residual × f² (no gravity acts on the passive joint, Sec. 2), and where the replay of
+        the exact torques ends is the same, its rate × f (``final_error``, ``final_rate``; to
+        the second order of the transitions' finite differences).
+        ``amplification`` (the transition's norm mixes angles and rates) and ``replay_error``
+        (torques sampled at a fixed rate in s) do not scale: NaN."""
         f = float(factor)
         nan = float("nan")
         return dataclasses.replace(
             self, residual_max=self.residual_max * f * f, defect_rate=self.defect_rate * f,
-            final_error=nan, final_rate=nan, amplification=nan, replay_error=nan)
+            final_rate=self.final_rate * f, amplification=nan, replay_error=nan)
 
 
 @dataclass(frozen=True)

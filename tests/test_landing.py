@@ -346,8 +346,12 @@ def test_the_plan_made_ahead_is_retimed_to_the_measured_passive_state(arm, monke
     assert runs and all(r.budget >= Landing().latency - 1e-12 for sim, *_ in runs
                         for r in sim.replans if r.kind == "swing c re-timed")
     for sim, early, (new, begin, _), rate in runs:
-        assert new.start_rate == pytest.approx(rate) and new.check is not None
-        assert new.kappa_a / early.kappa_a == pytest.approx(rate / early.start_rate)
+        f = rate / early.start_rate
+        assert new.start_rate == pytest.approx(rate) and new.kappa_a / early.kappa_a == \
+            pytest.approx(f)
+        # the check made ahead, carried scaled: the same angle defect, the residual x f^2
+        assert new.check.defect == early.check.defect
+        assert new.check.residual_max == pytest.approx(f * f * early.check.residual_max)
         np.testing.assert_array_equal(new.start, early.start)
         k = int(np.argmin(np.abs(sim.samples.t - begin)))
         assert abs(sim.samples.t[k] - begin) <= 1e-3

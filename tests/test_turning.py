@@ -290,24 +290,29 @@ def test_a_turning_plan_scaled_with_its_start_rate_stays_exact(planar_2r):
 def test_a_scaled_plans_check_is_its_own_simulation_in_scaled_time(planar_2r, monkeypatch,
                                                                    factor):
     """Check.scaled (what Plan.scaled carries): verify run afresh on the scaled plan, its
-    segments scaled alike, gives the same defects (rates x f) and residual (x f^2)."""
+    segments scaled alike, gives the same defects (rates x f), residual (x f^2) and end of
+    the exact torques' replay (its rate x f)."""
     import nonholo.check as check
 
     p = nonholo.plan(planar_2r, [0.2, 0.3], [0.524, 1.571], start_rate=0.5)
-    base = check.verify(p, sensitivity=False)
+    base = check.verify(p)
     monkeypatch.setattr(check, "SEGMENT", check.SEGMENT / factor)
-    fresh = check.verify(p.scaled(factor), sensitivity=False)
+    fresh = check.verify(p.scaled(factor))
     carried = base.scaled(factor)
     assert fresh.segments == carried.segments == base.segments
     for name in ("defect", "defect_rate", "residual_max"):
         assert getattr(carried, name) == pytest.approx(getattr(fresh, name), rel=1e-6,
                                                        abs=1e-13), name
+    for name in ("final_error", "final_rate"):  # through finite-difference transitions
+        assert getattr(carried, name) == pytest.approx(getattr(fresh, name), rel=1e-4), name
     assert carried.defect_rate == pytest.approx(factor * base.defect_rate)
+    assert carried.final_rate == pytest.approx(factor * base.final_rate)
     assert np.isnan(carried.amplification) and carried.sensitive is None
+    assert np.isnan(carried.replay_error) and np.isfinite(fresh.replay_error)
     assert check.passes(carried)
 
 
-def test_a_retiming_made_ahead_answers_as_retimed_does(planar_2r):
+def test_a_retiming_made_ahead_answers_as_retimed_does(planar_2r, monkeypatch):
     """Retiming (the bounds and the samples for the limits computed once): the same plan and
     check as Plan.scaled, and the limits' excess of each re-timed plan as sampled afresh
     (velocity, acceleration and torque: here a torque limit binds a little beyond)."""
@@ -326,10 +331,24 @@ def test_a_retiming_made_ahead_answers_as_retimed_does(planar_2r):
                                 dataclasses.asdict(p.check.scaled(f)))
         assert got.start_rate == pytest.approx(rate)
         assert got.kappa_a == pytest.approx(f * p.kappa_a)
-    for f in (0.7, 1.0, 1.1, 1.3, 1.6):  # beyond the bounds too: the excess named alike
+    for f in (0.55, 1.0, 1.1, 1.3, 1.6):  # beyond the bounds too: the excess named alike
         fresh, name = limit_excess(p.scaled(f))
         mine, mine_name = ready._limits.excess(f)
         assert mine == pytest.approx(fresh, rel=1e-3) and mine_name == name, f
+    # In the faster plan's time the prepared samples are as dense as a fresh sampling's from
+    # 1 / RETIME_OVERSAMPLE of the rate up; a slower re-time is sampled afresh.
+    import nonholo.check as check
+    from nonholo.check import RETIME_OVERSAMPLE, _LimitSamples
+
+    real = check.limit_excess
+    fresh_n = len(_LimitSamples(p.scaled(0.55)).tau)
+    assert len(ready._limits.tau) >= fresh_n and 0.55 * RETIME_OVERSAMPLE >= 1.0
+    calls = []
+    monkeypatch.setattr(check, "limit_excess", lambda plan: calls.append(plan) or real(plan))
+    ready.at(0.5 * 0.55)
+    assert not calls
+    ready.at(0.5 * 0.4)
+    assert len(calls) == 1 and calls[0].start_rate == pytest.approx(0.2)
     assert limit_excess(p.scaled(1.6))[1].startswith("torque")
     with pytest.raises(nonholo.NoPlanError, match="bound"):
         ready.at(0.5 * ready.fastest * 1.01)

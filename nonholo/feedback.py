@@ -471,8 +471,8 @@ class Landing:
             swing before it (at the earliest half-way through the swing, so that the
             identification has data), from the end state predicted on the identified model
             (starting ``latency`` after the end, as a Swing C planned there would): the
-            re-plan then has that long and the latency to run while the arm moves. At the
-            swing's end
+            re-plan then has that long and the latency to run while the arm moves (unless
+            the predicted wait is within half of ``wait_margin``). At the swing's end
             it is **re-timed** to the measured state when it can be: with the active joints
             at rest the passive joint keeps its rate, so it reaches the plan's start angle
             at a time known at the measurement, and the plan scaled to the measured rate
@@ -577,6 +577,11 @@ REPLAN_KINDS = ("start", "identified", "swing c ahead", "swing c re-timed", "swi
                 "correction")
 #: Time step of the prediction of a swing's end state (s, RK4).
 PREDICT_STEP = 0.01
+#: Swing C is planned ahead unless the predicted wait for θ_pB is within this fraction of
+#: ``wait_margin``: the wait measured at the swing's end may be a little longer than
+#: predicted, and a Swing C planned there without a plan made ahead (to re-time, or to search
+#: near) takes the whole search's time.
+AHEAD_WAIT = 0.5
 #: With a measurement resolution: the window's rate deviation, a fraction of the rate
 #: tolerance, and the longest span of a line through a holding phase's angles (s).
 RATE_SIGMA = 0.1
@@ -859,7 +864,7 @@ class LandingController:
         theta_p, rate, left = self._predict_end(t_meas, theta, dtheta)
         left -= t - t_meas
         wait, t_wait = self._wait(on_model, kb_max, theta_p, rate)
-        if np.isfinite(t_wait) and wait <= cfg.wait_margin:
+        if np.isfinite(t_wait) and wait <= AHEAD_WAIT * cfg.wait_margin:
             return
         end = np.array(theta, dtype=float)
         end[self.robot.p] = theta_p

@@ -293,6 +293,48 @@ def test_swing_c_is_planned_ahead_from_the_predicted_end_state(arm, monkeypatch)
         Landing(lookahead=-0.1)
 
 
+def test_swing_c_is_planned_ahead_when_the_predicted_wait_is_near_the_margin(arm,
+                                                                            monkeypatch):
+    """A wait predicted just inside ``wait_margin`` can be measured just outside it at the
+    swing's end: Swing C is planned ahead then too (unless the predicted wait is within
+    AHEAD_WAIT of the margin), so the swing's end re-times it or searches near it instead
+    of running the whole search."""
+    import nonholo.feedback as feedback
+    from nonholo.feedback import LandingController
+
+    waits, nears = [], []
+    wait, replan = LandingController._wait, LandingController._replan
+
+    def spy_wait(self, *args):
+        out = wait(self, *args)
+        waits.append(out[0])
+        return out
+
+    def spy_replan(self, theta, rate, *args, near=None, **kw):
+        nears.append((self.replans[-1].kind if self.replans else "", near is not None))
+        return replan(self, theta, rate, *args, near=near, **kw)
+
+    monkeypatch.setattr(LandingController, "_wait", spy_wait)
+    monkeypatch.setattr(LandingController, "_replan", spy_replan)
+    plan = nonholo.plan(arm, [0, 0], (0.3, -2.8), optimize_profiles=True)
+    sim = simulate(plan, mass_error=-0.1, passive_error=0.05)
+    margin = Landing().wait_margin
+    # predicted (during the swing) just inside the margin, measured at its end outside it
+    assert feedback.AHEAD_WAIT * margin < waits[0] <= margin < waits[1], waits
+    assert any(r.kind == "swing c ahead" for r in sim.replans)
+    assert "swing c re-timed" in [r.kind for r in sim.replans]
+    # any search at the swing's end starts near the plan made ahead (here none is needed)
+    at_end = [near for kind, near in nears if kind in ("identified", "swing c re-timed")]
+    assert all(at_end)
+    assert landed(sim, plan), (sim.final_error, sim.finished_at)
+    waits.clear()
+    nears.clear()
+    monkeypatch.setattr(feedback, "AHEAD_WAIT", 1.0)  # no plan ahead: the whole search
+    old = simulate(plan, mass_error=-0.1, passive_error=0.05)
+    assert not any(r.kind == "swing c ahead" for r in old.replans)
+    assert ("identified", False) in nears
+
+
 def test_fits_of_a_coarse_encoders_angles_keep_the_landing(arm):
     """A 16-bit encoder: taken as they come, the differenced angles' rates (off by up to
     0.1 rad/s) ruin the identification and the landing (a radian off). The controller told the

@@ -849,8 +849,8 @@ class LandingController:
         return float(y[0]), float(y[1]), float(left)
 
     def _plan_ahead(self, t: float, theta: np.ndarray, dtheta: np.ndarray) -> None:
-        """Swing C from the predicted end of the swing in progress, when waiting there would
-        not do (see :class:`Landing`)."""
+        """Swing C from the predicted end of the swing in progress, unless the wait predicted
+        there is well within the margin (:data:`AHEAD_WAIT`; see :class:`Landing`)."""
         import time
 
         cfg, cur = self.settings, self.inner.plan

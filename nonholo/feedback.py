@@ -478,8 +478,8 @@ class Landing:
             at a time known at the measurement, and the plan scaled to the measured rate
             (:meth:`~nonholo.results.Plan.scaled`, exact, its check scaled alike; the bounds
             and the samples of its limits prepared with the plan made ahead,
-            :class:`~nonholo.check.Retiming`: about a millisecond) starts there, if that is at least
-            ``latency`` and at most ``latency`` + ``wait_margin`` later and the faster plan
+            :class:`~nonholo.check.Retiming`: under a millisecond) starts there, if that is
+            at least ``latency`` and at most ``latency`` + ``wait_margin`` later and the faster plan
             (a passive joint faster than predicted) holds the limits. Otherwise it is taken
             as it is when the measured passive angle and rate are within ``ahead_tolerance``
             (rad, rad/s) of the prediction, and re-planned from the measured state beyond,

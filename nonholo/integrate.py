@@ -462,9 +462,8 @@ def _rk4_one(robot: UnderactuatedRobot, Q: np.ndarray, V: np.ndarray, A: np.ndar
     ((K, nq), (K, n), (K, n): the active rows filled) and m_pp (K, negated): the same
     arithmetic in the same order on floats (the batch's numbers to rounding: ``math.cos`` and
     numpy's may differ in the last bit), one ``pinocchio.rnea`` per stage, whatever kernel
-    and threads the integrator names. Fills YT
-    (steps, 2), D_start (steps,) and D_end (steps,: where ``kinky``) in place; returns the
-    final (θ_p, dθ_p/ds)."""
+    and threads the integrator names. Fills YT (steps, 2), D_start (steps,) and D_end
+    (steps,: where ``kinky``) in place; returns the final (θ_p, dθ_p/ds)."""
     import math
 
     model, data, p = robot.model0, robot.data0, robot.p

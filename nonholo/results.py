@@ -235,8 +235,9 @@ class Plan:
         From a turning start the start rate scales too (Swing A's table starts from
         dθ_p/ds = ``start_rate`` / κ_A): this is the plan from the same posture with the
         passive joint turning ``factor`` times as fast. Its limits are not carried over (see
-        :func:`~nonholo.check.held`); its check of exactness is, scaled alike
-        (:meth:`Check.scaled`: the same simulation in scaled time; no sensitivity).
+        :func:`~nonholo.check.held`); its check is, scaled alike
+        (:meth:`Check.scaled`: the same simulation in scaled time; its amplification and
+        sampled-file replay NaN).
 
         Raises:
             InputError: ``factor`` is not a positive finite number, or the plan is polished

@@ -52,6 +52,13 @@ DEFECT_RATE_TOL = 1e-5
 SEGMENT = 0.025
 SEGMENT_STEPS = 16
 MAX_SEGMENTS = 8000
+#: An exact plan's swings are cut alike in their path coordinate s instead, SEGMENT long at
+#: κ = 1 (s; a swing at κ is the one at κ = 1 in time scaled by 1/κ, and so is its RK4: the
+#: same defects in rad, its rates × κ), and its free rotation into segments of at most
+#: SEGMENT_FREE s: the planned motion has no acceleration there, RK4 follows it at any step,
+#: and a longer segment only lets a defect grow further.
+SEGMENT_S = 0.025
+SEGMENT_FREE = 0.1
 #: RK4 steps of each segment's transition matrix (a divisor of SEGMENT_STEPS: its stages are
 #: among the segment's), and the size of the perturbations that give it (rad, rad/s): the
 #: sensitivity needs far less accuracy than the defects.
@@ -69,16 +76,31 @@ REPLAY_RATE = 1000.0
 
 def _segments(plan: Plan) -> np.ndarray:
     """Segment bounds (K + 1,): the plan's breaks, each piece cut into equal segments of at
-    most :data:`SEGMENT` s (longer when a very long plan would need more than
+    most :data:`SEGMENT` s (an exact plan's swings :data:`SEGMENT_S` long in s, its free
+    rotation :data:`SEGMENT_FREE` s; longer when a very long plan would need more than
     :data:`MAX_SEGMENTS`)."""
     breaks = np.array(plan.breaks())
     pieces = [(lo, hi) for lo, hi in zip(breaks[:-1], breaks[1:]) if hi > lo]
     seg = max(SEGMENT, (breaks[-1] - breaks[0]) / MAX_SEGMENTS)
     bounds = [pieces[0][0]]
     for lo, hi in pieces:
-        k = max(1, int(np.ceil((hi - lo) / seg - 1e-9)))
+        k = max(1, int(np.ceil(_piece_segments(plan, lo, hi, seg) - 1e-9)))
         bounds.extend(lo + (hi - lo) * np.arange(1, k + 1) / k)
     return np.array(bounds)
+
+
+def _piece_segments(plan: Plan, lo: float, hi: float, seg: float) -> float:
+    """How many segments the piece of the plan from ``lo`` to ``hi`` (s, between two breaks)
+    takes, at least (see :func:`_segments`)."""
+    if plan.kind != "exact":
+        return (hi - lo) / seg
+    d = plan.durations
+    t1, t2 = d.swing_a, d.swing_a + d.free
+    if hi <= t1:
+        return (hi - lo) * plan.kappa_a / SEGMENT_S
+    if lo >= t2:
+        return (hi - lo) * plan.kappa_b / SEGMENT_S
+    return (hi - lo) / max(seg, SEGMENT_FREE)
 
 
 def _stage_times(t0: np.ndarray, t1: np.ndarray, steps: int) -> np.ndarray:
@@ -227,9 +249,37 @@ def closest_along(plan: Plan, rate: float = CLEARANCE_RATE) -> Closest | None:
 
 
 #: Limits are checked on the sampled motion at this many samples per second (at most
-#: MAX_CHECK_SAMPLES along the plan) and held to within this relative margin.
+#: MAX_CHECK_SAMPLES along the plan) and held to within this relative margin ...
 LIMIT_RATE = 2000.0
 LIMIT_MARGIN = 1e-9
+#: ... an exact plan's swings as densely in s as at κ = 1 (at a swing's κ its rates are κ ×
+#: and its accelerations and torques less gravity κ² × those at κ = 1, at the same s), and its
+#: free rotation, where they are smooth functions of the passive angle alone, at least
+#: every this many radians of it (rad).
+LIMIT_FREE_STEP = 0.002
+
+
+def _limit_times(plan: Plan, rate: float, oversample: float = 1.0) -> np.ndarray:
+    """The times (s) the limits are read at, from 0 to the total inclusive: ``oversample`` ×
+    ``rate`` Hz, and in an exact plan ``oversample`` × ``rate`` points per unit of s in the
+    swings and ``oversample`` points per :data:`LIMIT_FREE_STEP` of the free rotation (at most
+    ``oversample`` × ``rate`` Hz)."""
+    T, d = plan.durations.total, plan.durations
+    rate = oversample * rate
+    if plan.kind != "exact":
+        m = int(np.floor(T * rate + 1e-9)) + 1
+        t = np.arange(m) / rate
+        return t if t[-1] >= T else np.append(t, T)
+    t1, t2 = d.swing_a, d.swing_a + d.free
+    parts = [np.zeros(1)]
+    for lo, length, per_second in (
+            (0.0, t1, rate * plan.kappa_a),
+            (t1, d.free, min(rate, oversample * abs(plan.passive_rate) / LIMIT_FREE_STEP)),
+            (t2, d.swing_b, rate * plan.kappa_b)):
+        if length > 0:
+            k = max(1, int(np.ceil(per_second * length - 1e-9)))
+            parts.append(lo + length * np.arange(1, k + 1) / k)
+    return np.concatenate(parts)
 
 
 def limit_excess(plan: Plan) -> tuple[float, str]:
@@ -251,7 +301,8 @@ class _LimitSamples:
         r, self.cons = plan.robot, plan.constraints
         self.robot = r
         T = plan.durations.total
-        smp = plan.sample_rate(oversample * min(LIMIT_RATE, MAX_CHECK_SAMPLES / max(T, 1e-12)))
+        smp = plan.sample(_limit_times(
+            plan, min(LIMIT_RATE, MAX_CHECK_SAMPLES / max(T, 1e-12)), oversample))
         a = r.a
         self.dq, self.ddq, self.tau = np.abs(smp.dq), np.abs(smp.ddq[:, a]), smp.tau[:, a]
         self.G = (r.rnea(smp.q, np.zeros_like(smp.q), np.zeros_like(smp.q))[:, a]

@@ -127,8 +127,9 @@ class Check:
     def scaled(self, factor: float) -> Check:
         """The check of the plan ``factor`` times as fast (:meth:`Plan.scaled`), without
         simulating it again: the original's multiple shooting, in the scaled plan's time (its
-        ``segments`` each :data:`~nonholo.check.SEGMENT` / ``factor`` s long, where a fresh
-        :func:`~nonholo.check.verify` would cut them :data:`~nonholo.check.SEGMENT` long).
+        ``segments`` each :data:`~nonholo.check.SEGMENT` / ``factor`` s long, and
+        :data:`~nonholo.check.SEGMENT_FREE` / ``factor`` in the free rotation, where a fresh
+        :func:`~nonholo.check.verify` would cut them ``factor`` times as long).
         Time-scaling commutes with it exactly: the scaled motion's torques are
         τ' = f² (τ − g) + g, so ABA gives θ̈' = f² θ̈ at the same angles with θ̇' = f θ̇, and
         every RK4 stage of a segment ``factor`` times as short is the original's, its rate

@@ -71,6 +71,40 @@ def test_a_plan_with_a_wrong_swing_is_not_exact(paper_plan) -> None:
     assert not nonholo.check.passes(c)
 
 
+def test_a_wrong_free_rotation_is_not_exact(paper_plan) -> None:
+    """The free rotation's longer segments keep their teeth: its rate 0.1 % off breaks the
+    joining of the phases, and the defects say so."""
+    import dataclasses
+
+    bad = dataclasses.replace(paper_plan, passive_rate=paper_plan.passive_rate * 1.001)
+    c = verify(bad, sensitivity=False)
+    assert not nonholo.check.passes(c), c
+    assert nonholo.check.passes(verify(paper_plan, sensitivity=False))
+
+
+@pytest.mark.parametrize("factor", [0.25, 2.0])
+def test_a_plan_slowed_or_sped_up_is_checked_alike_in_its_path_coordinate(paper_plan, factor):
+    """A swing at κ is the one at κ = 1 in scaled time: the swings are cut into the same
+    segments in s and their limits read at the same s, so a fresh check of the plan ``factor``
+    times as fast finds the original's defects (rad; the rates × f) however slow its swings,
+    and its sampled limit excess is the one the original's samples carry (no fixed rate in
+    time: a slow plan costs no more to check)."""
+    from nonholo.check import SEGMENT_FREE, _LimitSamples, _segments, limit_excess
+
+    fast = paper_plan.scaled(factor)
+    base, fresh = verify(paper_plan, sensitivity=False), verify(fast, sensitivity=False)
+    d = paper_plan.durations
+    free = int(np.ceil(d.free / SEGMENT_FREE - 1e-9))
+    # the swings' segments are the same whatever the factor; the free rotation's by its length
+    assert fresh.segments - int(np.ceil(d.free / factor / SEGMENT_FREE - 1e-9)) \
+        == base.segments - free
+    assert len(_segments(fast)) == fresh.segments + 1
+    assert fresh.defect == pytest.approx(base.defect, rel=1e-6)
+    assert fresh.defect_rate == pytest.approx(factor * base.defect_rate, rel=1e-6)
+    assert limit_excess(fast)[0] == pytest.approx(_LimitSamples(paper_plan).excess(factor)[0],
+                                                  rel=1e-9)
+
+
 def test_exactness_alone_gives_the_same_defects_and_no_sensitivity(planned, paper_plan) -> None:
     """``sensitivity=False`` (a closed loop's re-plans): the same multiple shooting, so the
     same defects and residual; the sensitivity fields are NaN, not a stale or made-up value;

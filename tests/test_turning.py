@@ -297,6 +297,7 @@ def test_a_scaled_plans_check_is_its_own_simulation_in_scaled_time(planar_2r, mo
     p = nonholo.plan(planar_2r, [0.2, 0.3], [0.524, 1.571], start_rate=0.5)
     base = check.verify(p)
     monkeypatch.setattr(check, "SEGMENT", check.SEGMENT / factor)
+    monkeypatch.setattr(check, "SEGMENT_FREE", check.SEGMENT_FREE / factor)
     fresh = check.verify(p.scaled(factor))
     carried = base.scaled(factor)
     assert fresh.segments == carried.segments == base.segments

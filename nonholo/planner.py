@@ -326,6 +326,22 @@ def plan_turning(problem: Problem, options: SearchOptions, start_rate: float,
                       + "; ".join(dict.fromkeys(reasons)))
 
 
+def _request(plan: Plan, start: Any, robot: UnderactuatedRobot | None, goal: Any,
+             options: SearchOptions, constraints: ConstraintSet | None) -> Problem:
+    """The problem of ``plan``'s request (its constraints unless ``constraints``, profiles
+    and integrator) from ``start`` on ``robot`` (default the plan's) to ``goal`` (default the
+    plan's)."""
+    robot = robot if robot is not None else plan.robot
+    start = robot.check_angles(start, "start")
+    goal = robot.check_angles(plan.goal if goal is None else goal, "goal")
+    cons = ConstraintSet(robot, tuple((constraints or plan.constraints).items))
+    problem = Problem(robot, start, goal, cons, plan.integrator,
+                      profiles=(plan.swing_a.profile, plan.swing_b.profile),
+                      min_free=float(options.min_free))
+    problem.ranking = ranking_integrator(problem, options)
+    return problem
+
+
 def replan(plan: Plan, start: Any, *, start_rate: float = 0.0,
            robot: UnderactuatedRobot | None = None, goal: Any = None,
            search_options: SearchOptions | None = None, verify: bool = True,
@@ -338,37 +354,43 @@ def replan(plan: Plan, start: Any, *, start_rate: float = 0.0,
     What a closed loop calls when the arm is not where its plan said; ``uncertainty`` as for
     :func:`plan` (from rest only); ``constraints`` replace the plan's (e.g. tightened, see
     :meth:`~nonholo.constraints.ConstraintSet.tightened`). ``near``: a plan from a nearby
-    turning state (e.g. one made ahead from a predicted state) whose intermediate posture and
-    Swing A factor the search looks about first (:mod:`nonholo.turning`), a fraction of the
-    whole search's time; the whole search runs when nothing there passes. ``sensitivity``:
+    state whose intermediate posture the search looks about first, a fraction of the whole
+    search's time; the whole search runs when nothing there passes. From a turning start (e.g.
+    a plan made ahead from a predicted state): its posture and Swing A factor
+    (:mod:`nonholo.turning`); from rest (one active joint, an exact plan): its posture, within
+    :data:`~nonholo.search.NEAR_SPAN` (:func:`~nonholo.search.near_window`). ``sensitivity``:
     False checks exactness alone (see :func:`~nonholo.check.verify`), for a plan run closed
     loop."""
-    robot = robot if robot is not None else plan.robot
-    start = robot.check_angles(start, "start")
-    goal = robot.check_angles(plan.goal if goal is None else goal, "goal")
     options = search_options if search_options is not None else SearchOptions()
-    cons = ConstraintSet(robot, tuple((constraints or plan.constraints).items))
-    problem = Problem(robot, start, goal, cons, plan.integrator,
-                      profiles=(plan.swing_a.profile, plan.swing_b.profile),
-                      min_free=float(options.min_free))
-    problem.ranking = ranking_integrator(problem, options)
+    problem = _request(plan, start, robot, goal, options, constraints)
+    cons = problem.constraints
     if near is not None and not isinstance(near, Plan):
         raise InputError(f"near must be a nonholo.Plan (its intermediate posture and Swing A "
                          f"factor seed the search), got {type(near).__name__}")
-    if near is not None and not start_rate:
-        raise InputError("near seeds the search from a turning start: give a start_rate, "
-                         "or leave near out")
+    if near is not None and not start_rate and (
+            problem.robot.a.size != 1 or options.mode != "fast" or near.kind != "exact"):
+        raise InputError("near seeds a search from rest with one active joint (the fast "
+                         "search, an exact plan's posture), or from a turning start (give a "
+                         "start_rate); leave it out")
     if start_rate:
         return plan_turning(problem, options, start_rate, verify, replay_rate, near,
                             sensitivity)
     family = type(plan.swing_a.profile)
-    with _collisions_named(cons):
-        found = (robust_search(problem, options, uncertainty,
-                               None if family is Cycloid else
-                               [problem.profiles, *_variants(family)])
-                 if uncertainty is not None else search(problem, options))
-    result = _built(problem, found)
-    return verified(result, problem, found, replay_rate, sensitivity) if verify else result
+    variants = None if family is Cycloid else [problem.profiles, *_variants(family)]
+
+    def planned(seed: np.ndarray | None) -> Plan:
+        with _collisions_named(cons):
+            found = (robust_search(problem, options, uncertainty, variants, near=seed)
+                     if uncertainty is not None else search(problem, options, near=seed))
+        result = _built(problem, found)
+        return verified(result, problem, found, replay_rate, sensitivity) if verify else result
+
+    if near is not None:
+        try:
+            return planned(near.intermediate)
+        except NoPlanError as err:
+            log.info("no plan near the seed (%s): the whole search", err)
+    return planned(None)
 
 
 #: A plan longer than this (s) is said to be slow, with what slows it.

@@ -25,6 +25,7 @@ integrated in full on every model and the best of them is the plan (on the nomin
 from __future__ import annotations
 
 import dataclasses
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,8 +36,8 @@ from .errors import InputError, NoPlanError
 from .model import UnderactuatedRobot, perturbed
 from .problem import Ends, Problem
 from .profiles import Profile
-from .search import (_DENSITY, _NODE_STEP, Found, SearchOptions, SearchReport,
-                     _local_minima, _sobol_candidates, splined_ends)
+from .search import (_DENSITY, _NODE_STEP, NEAR_MINIMA, NEAR_NODE_STEP, Found, SearchOptions,
+                     SearchReport, _local_minima, _sobol_candidates, near_window, splined_ends)
 
 #: Postures integrated in full on every model (the robust ranking's best local minima, each
 #: with its neighbours on the fine grid).
@@ -70,12 +71,21 @@ class Uncertainty:
             raise InputError("an Uncertainty needs at least one mass or inertia error")
 
     def models(self, robot: UnderactuatedRobot) -> list[UnderactuatedRobot]:
-        """The models besides the nominal one."""
-        out = [perturbed(robot, mass_error=m, name=f"{robot.name} (mass {m:+g})")
-               for m in self.mass if m]
-        out += [perturbed(robot, inertia_error=i, name=f"{robot.name} (inertia {i:+g})")
-                for i in self.inertia if i]
-        return out
+        """The models besides the nominal one (made once per robot and uncertainty: a
+        closed loop re-plans on the same ones)."""
+        known = _MODELS.setdefault(robot, {})
+        if self not in known:
+            out = [perturbed(robot, mass_error=m, name=f"{robot.name} (mass {m:+g})")
+                   for m in self.mass if m]
+            out += [perturbed(robot, inertia_error=i, name=f"{robot.name} (inertia {i:+g})")
+                    for i in self.inertia if i]
+            known[self] = out
+        return list(known[self])
+
+
+#: Uncertainty.models per robot (kept while the robot is).
+_MODELS: weakref.WeakKeyDictionary[UnderactuatedRobot, dict[Uncertainty, list[
+    UnderactuatedRobot]]] = weakref.WeakKeyDictionary()
 
 
 def _on(problem: Problem, robot: UnderactuatedRobot) -> Problem:
@@ -125,17 +135,26 @@ def _tuple(e: Ends) -> tuple[np.ndarray, ...]:
 
 
 def robust_search(problem: Problem, options: SearchOptions, uncertainty: Uncertainty,
-                  variants: list[tuple[Profile, Profile]] | None = None) -> Found:
+                  variants: list[tuple[Profile, Profile]] | None = None,
+                  near: np.ndarray | None = None) -> Found:
     """The posture (and κ_A) with the least worst-case time over the nominal model and those
     of ``uncertainty`` (see the module). The plan is built on the nominal model.
 
     ``variants`` (one active joint): (Swing A, Swing B) profile pairs whose every pairing
     (Swing A of one, Swing B of another) is ranked too, as the profiles' optimisation does.
 
+    ``near`` (one active joint): a posture (1,) rad, e.g. of a plan from a nearby start, about
+    which alone the search looks (:func:`~nonholo.search.near_window`), its finalists
+    integrated in full on the nominal model, the other models' ends at them splined from the
+    ranking (a fraction of the whole search's time; the report's worst time is then as
+    accurate as the ranking integrator).
+
     Raises:
         NoPlanError: no posture can be joined on every model.
     """
     r = problem.robot
+    if near is not None and r.a.size != 1:
+        raise InputError("a robust search near a seed posture needs one active joint")
     problems = [problem] + [_on(problem, m) for m in uncertainty.models(r)]
     for p in problems[1:]:
         p.ranking = problem.ranking
@@ -144,8 +163,13 @@ def robust_search(problem: Problem, options: SearchOptions, uncertainty: Uncerta
     if r.a.size == 1:
         pairs = variants or [problem.profiles]
         lo, hi = r.lower[r.a][0], r.upper[r.a][0]
-        a, b = max(-options.span, lo - x0), min(options.span, hi - x0)
-        m = max(4, int(np.ceil((b - a) / _NODE_STEP)))
+        if near is None:
+            a, b = max(-options.span, lo - x0), min(options.span, hi - x0)
+            node_step, minima = _NODE_STEP, MINIMA
+        else:
+            a, b = near_window(problem, near)
+            node_step, minima = NEAR_NODE_STEP, NEAR_MINIMA
+        m = max(4, int(np.ceil((b - a) / node_step)))
         nodes = np.linspace(a, b, m + 1)
         k = np.arange(np.ceil(a / options.step * _DENSITY),
                       np.floor(b / options.step * _DENSITY) + 1)
@@ -168,19 +192,26 @@ def robust_search(problem: Problem, options: SearchOptions, uncertainty: Uncerta
             if not np.isfinite(best[ga, gb]):
                 continue
             row = picks.setdefault((int(ga), int(gb)), [])
-            for i in _local_minima(ranked.worst[ga, gb])[:MINIMA]:
+            for i in _local_minima(ranked.worst[ga, gb])[:minima]:
                 row += [j for j in (i - 1, i, i + 1) if 0 <= j < fine.size]
         size = fine.size * len(pairs) ** 2
-        method = (f"robust over {len(problems)} models: ±{options.span:.4g} rad, RK4 "
-                  f"{options.steps_for(1)} at {_NODE_STEP:.4g} rad splined to {fine.size} "
+        where = (f"±{options.span:.4g} rad" if near is None else
+                 f"{x0 + a:.4g} to {x0 + b:.4g} rad (near a seed)")
+        method = (f"robust over {len(problems)} models: {where}, RK4 "
+                  f"{options.steps_for(1)} at {node_step:.4g} rad splined to {fine.size} "
                   f"postures" + (f" × {len(pairs) ** 2} profile pairings" if variants else ""))
         feasible = int(np.isfinite(ranked.worst).sum())
         best_found: tuple[float, Found | None] = (np.inf, None)
         for (ga, gb), row in picks.items():
             prof = (pairs[ga][0], pairs[gb][1])
-            cands = x0 + fine[np.unique(row)][:, None]
+            idx = np.unique(row)
+            cands = x0 + fine[idx][:, None]
+            # Near a seed, the models besides the nominal one as ranked (their splines).
+            others = None if near is None else [
+                (*(x[ga, 0, idx] for x in e[:3]), *(x[0, gb, idx] for x in e[3:6]),
+                 e[6][ga, gb, idx]) for e in ends[1:]]
             f = _finalists(problem, problems, cands, prof, method, size, feasible,
-                           float(np.min(ranked.worst)))
+                           float(np.min(ranked.worst)), others)
             if f is not None and f[0] < best_found[0]:
                 best_found = f
         if best_found[1] is None:
@@ -208,11 +239,15 @@ def robust_search(problem: Problem, options: SearchOptions, uncertainty: Uncerta
 
 def _finalists(problem: Problem, problems: list[Problem], cands: np.ndarray,
                profiles: tuple[Profile, Profile], method: str, size: int, feasible: int,
-               ranked_best: float) -> tuple[float, Found] | None:
-    """The candidates integrated in full on every model with ``profiles``: the best one's
-    worst time and its answer (on the nominal model), or None where none can be joined."""
-    full = [p.ends_many([(cands, *profiles)], table=p is problem)[0] for p in problems]
-    final = _worst(problem, [_tuple(e) for e in full])
+               ranked_best: float, others: list[tuple[np.ndarray, ...]] | None = None
+               ) -> tuple[float, Found] | None:
+    """The candidates integrated in full on every model with ``profiles`` (on the nominal one
+    alone when the other models' ends at the candidates are given, ``others``: see
+    :func:`_worst`): the best one's worst time and its answer (on the nominal model), or None
+    where none can be joined."""
+    full = [p.ends_many([(cands, *profiles)], table=p is problem)[0]
+            for p in (problems[:1] if others is not None else problems)]
+    final = _worst(problem, [_tuple(e) for e in full] + (others or []))
     i = int(np.argmin(final.worst))
     if not np.isfinite(final.worst[i]):
         return None

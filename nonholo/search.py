@@ -185,6 +185,11 @@ def _sobol_candidates(problem: Problem, count: int, span: float, seed: int) -> n
 
 #: The cheap one-joint search (:func:`_search_1d`): node spacing (rad) and grid density.
 _NODE_STEP = np.pi / 36.0
+#: A search near a seed posture (one active joint, from rest): the window's half-width (rad),
+#: its nodes' spacing (rad), and the local minima whose neighbours are integrated in full.
+NEAR_SPAN = 0.1
+NEAR_NODE_STEP = _NODE_STEP / 4.0
+NEAR_MINIMA = 1
 _DENSITY = 16
 #: Distances (rad) short of a located edge at which :func:`_search_1d` takes finalists.
 _EDGE_BACKOFF = (3e-5, 1e-4, 3e-4, 1e-3)
@@ -262,10 +267,26 @@ def splined_ends(problem: Problem, e: Ends, nodes: np.ndarray, fine: np.ndarray,
                        th_b, rate_b, k_b, np.interp(fine, nodes, e.inside_b.astype(float)))
 
 
+def near_window(problem: Problem, near: np.ndarray) -> tuple[float, float]:
+    """The postures a search near the seed posture ``near`` (1,) rad looks at: within
+    :data:`NEAR_SPAN` of it and the joint's limits, as offsets from the start (rad).
+
+    Raises:
+        NoPlanError: the seed lies beyond the joint's limits.
+    """
+    r = problem.robot
+    x0, c = float(problem.start_a[0]), float(np.asarray(near, dtype=float).reshape(-1)[0])
+    lo, hi = max(c - NEAR_SPAN, r.lower[r.a][0]), min(c + NEAR_SPAN, r.upper[r.a][0])
+    if not hi > lo:
+        raise NoPlanError(f"the seed posture {c:.4g} rad lies beyond the joint's limits")
+    return lo - x0, hi - x0
+
+
 def _search_1d(problem: Problem, span: float, step: float, node_step: float,
                density: int, minima: int,
                variants: list[tuple[Profile, Profile]] | None = None,
-               sides: tuple[float, float] | None = None) -> _Search1D | None:
+               sides: tuple[float, float] | None = None,
+               window: tuple[float, float] | None = None) -> _Search1D | None:
     """One active joint: the search θ_a0 ± span at ``step`` (the paper's), made cheap.
 
     θ_pA, dθ_pA/ds, θ_pB and dθ_pB/ds are smooth functions of the intermediate posture θ_am
@@ -284,13 +305,15 @@ def _search_1d(problem: Problem, span: float, step: float, node_step: float,
 
     ``sides`` (lo, hi): also the best posture of each side apart (below lo, between, above
     hi; the polish's posture seeds), from the same grid and finalists of their own.
+
+    ``window`` (a, b): the postures θ_a0 + a to θ_a0 + b instead (rad; :func:`near_window`).
     """
     r = problem.robot
     variants = variants or [problem.profiles]
     G = len(variants)
     x0 = float(problem.start_a[0])
     lo, hi = r.lower[r.a][0], r.upper[r.a][0]
-    a, b = max(-span, lo - x0), min(span, hi - x0)
+    a, b = (max(-span, lo - x0), min(span, hi - x0)) if window is None else window
     m = max(4, int(np.ceil((b - a) / node_step)))
     nodes = np.linspace(a, b, m + 1)
     ends = problem.ends_many([(x0 + nodes[:, None], pa, pb) for pa, pb in variants],
@@ -547,39 +570,46 @@ def _no_feasible(problem: Problem, cands: np.ndarray, method: str,
 
 
 def _search_one_joint(problem: Problem, options: SearchOptions, family: type | None,
-                      alternatives: bool = False) -> Found | None:
+                      alternatives: bool = False, near: np.ndarray | None = None
+                      ) -> Found | None:
     """The fast one-joint search (with the profiles' optimisation when ``family``); None
     when it finds nothing (the exhaustive search then decides). ``alternatives``: the answer
-    carries the best plan of each side of the start and goal (:attr:`Found.alternatives`)."""
+    carries the best plan of each side of the start and goal (:attr:`Found.alternatives`).
+    ``near``: only about this posture (:func:`near_window`)."""
     span, step = options.span, options.step
     x0, x1 = float(problem.start_a[0]), float(problem.goal_a[0])
     sides = (min(x0, x1), max(x0, x1)) if alternatives else None
+    window = near_window(problem, near) if near is not None else None
+    node, few = (_NODE_STEP, 0) if window is None else (NEAR_NODE_STEP, NEAR_MINIMA)
     if family is not None:
         # The cycloid's own search, then every pairing of a parameter grid (the cycloid
         # among them), then a finer grid around the best: the best of the three, so never
         # worse than the paper's profile.
-        tries = [_search_1d(problem, span, step, _NODE_STEP, _DENSITY, minima=2,
-                            variants=[(CYCLOID, CYCLOID)], sides=sides)]
+        tries = [_search_1d(problem, span, step, node, _DENSITY, minima=few or 2,
+                            variants=[(CYCLOID, CYCLOID)], sides=sides, window=window)]
         grid = _family_grid(family)
-        tries.append(_search_1d(problem, span, step, _NODE_STEP, _DENSITY // 4, minima=4,
-                                variants=list(zip(grid, grid)), sides=sides))
+        tries.append(_search_1d(problem, span, step, node, _DENSITY // 4, minima=few or 4,
+                                variants=list(zip(grid, grid)), sides=sides, window=window))
         if tries[-1] is not None:
             ga, gb = (_family_grid(family, c, 1) for c in tries[-1].profiles)
             G = max(len(ga), len(gb))
             ga, gb = ga + [ga[-1]] * (G - len(ga)), gb + [gb[-1]] * (G - len(gb))
-            tries.append(_search_1d(problem, span, step, _NODE_STEP, _DENSITY, minima=4,
-                                    variants=list(zip(ga, gb)), sides=sides))
+            tries.append(_search_1d(problem, span, step, node, _DENSITY, minima=few or 4,
+                                    variants=list(zip(ga, gb)), sides=sides, window=window))
         tries = [t for t in tries if t is not None]
         found = min(tries, key=lambda t: t.conn.total[t.best]) if tries else None
     else:
-        found = _search_1d(problem, span, step, _NODE_STEP, _DENSITY, minima=2, sides=sides)
+        found = _search_1d(problem, span, step, node, _DENSITY, minima=few or 2, sides=sides,
+                           window=window)
         tries = [found] if found is not None else []
     if found is None:
         return None
     i = found.best
     conn = take(found.conn, i)
-    method = (f"grid ±{span:.4g} rad at {step:.4g} rad: RK4 "
-              f"{options.steps_for(1)} at {_NODE_STEP:.4g} rad, splined to "
+    where = (f"±{span:.4g} rad" if window is None else
+             f"{x0 + window[0]:.4g} to {x0 + window[1]:.4g} rad (near a seed)")
+    method = (f"grid {where} at {step:.4g} rad: RK4 "
+              f"{options.steps_for(1)} at {node:.4g} rad, splined to "
               f"{found.assessed} postures, {found.conn.total.size} finalists integrated in full")
     report = SearchReport(method=method, candidates=found.assessed, feasible=found.feasible,
                           best_grid_total=found.grid_total, refined_total=float(conn.total[0]),
@@ -697,17 +727,28 @@ def _search_several(problem: Problem, options: SearchOptions, family: type | Non
 
 
 def search(problem: Problem, options: SearchOptions, family: type | None = None,
-           cycloid: Problem | None = None, alternatives: bool = False) -> Found:
+           cycloid: Problem | None = None, alternatives: bool = False,
+           near: np.ndarray | None = None) -> Found:
     """Search θ_am (and, with ``family``, each swing's profile parameters) for the least total
     time. ``problem.ranking`` is the fast search's integrator (see :func:`ranking_integrator`).
 
     Several active joints with ``family``: ``cycloid`` is the same problem with the paper's
     profiles, whose own optimum is ranked too. ``alternatives`` (one active joint, the fast
-    search): see :attr:`Found.alternatives`.
+    search): see :attr:`Found.alternatives`. ``near`` (one active joint, the fast search): a
+    posture (1,) rad about which alone the search looks (:func:`near_window`).
 
     Raises:
-        NoPlanError: no candidate meets the sign condition within the constraints.
+        NoPlanError: no candidate meets the sign condition within the constraints (with
+            ``near``: none of the window's).
     """
+    if near is not None:
+        if options.mode != "fast" or problem.robot.a.size != 1:
+            raise InputError("a search near a seed posture is the fast search of one active "
+                             "joint")
+        found = _search_one_joint(problem, options, family, alternatives, near)
+        if found is None:
+            raise NoPlanError("no posture near the seed can be joined to the goal")
+        return found
     if options.mode == "grid":
         return _search_exhaustive(problem, options)
     if problem.robot.a.size == 1:

@@ -137,3 +137,65 @@ def test_planar_3r_plan_lands_on_goal():
     # passive torque zero up to the integrator's error: 1e-5 of the active torques' peak
     assert p.check.residual_max < 1e-5 * np.abs(smp.tau).max(), p.check
     assert np.abs(smp.ddq[:, arm.a]).max() <= 4 * np.pi * (1 + 1e-9)
+
+
+NEAR_GOALS = [(0.3, -2.8), (1.07, 0.93), (1.84, -1.87), (2.61, 2.8), (3.0, 0.0)]
+
+
+@pytest.mark.parametrize("goal", NEAR_GOALS)
+@pytest.mark.parametrize("off", [0.05, -0.05])
+def test_a_search_from_rest_near_a_seed_finds_the_windows_optimum(planar_2r, goal, off):
+    """From a start near the plan's (the passive joint ``off`` rad away), the search about
+    the plan's posture (``near=``): its report says so, it is exact, and where the whole
+    search's optimum lies in the window it is as short (0.1 %), for a fraction of the
+    integrations."""
+    from nonholo.planner import replan
+    from nonholo.search import NEAR_SPAN
+
+    plan = nonholo.plan(planar_2r, [0, 0], goal, scene=None)
+    start = np.array([0.0, off])
+    local = replan(plan, start, near=plan, sensitivity=False)
+    whole = replan(plan, start, sensitivity=False)
+    assert "near a seed" in local.search.method and "near a seed" not in whole.search.method
+    assert nonholo.check.passes(local.check) and local.start_rate == 0.0
+    assert abs(local.intermediate[0] - plan.intermediate[0]) <= NEAR_SPAN + 1e-12
+    if abs(whole.intermediate[0] - plan.intermediate[0]) <= NEAR_SPAN - 0.01:
+        assert local.durations.total <= 1.001 * whole.durations.total
+    assert local.search.evaluations < 0.5 * whole.search.evaluations
+
+
+def test_a_search_from_rest_near_a_seed_lands_in_an_independent_replay(planar_2r):
+    from nonholo.planner import replan
+    from nonholo.replay import simulate_open_loop
+
+    plan = nonholo.plan(planar_2r, [0, 0], (1.07, 0.93), scene=None)
+    local = replan(plan, [0.02, -0.04], near=plan)
+    sim = simulate_open_loop(local, rtol=1e-12, atol=1e-12, torque_rate=16000.0)
+    assert np.abs(sim.q[-1] - local.goal_unwrapped).max() < 1e-4
+
+
+def test_a_seed_from_rest_beyond_the_joint_limits_falls_back_on_the_whole_search(
+        planar_2r, monkeypatch):
+    from nonholo.planner import replan
+
+    plan = nonholo.plan(planar_2r, [0, 0], (1.07, 0.93), scene=None)
+    monkeypatch.setattr(planar_2r, "lower", np.full(2, -3.0))
+    monkeypatch.setattr(planar_2r, "upper", np.full(2, 3.0))
+    far = dataclasses.replace(plan, intermediate=np.array([100.0]))
+    p = replan(plan, [0.0, 0.05], near=far)
+    assert "near a seed" not in p.search.method and nonholo.check.passes(p.check)
+
+
+def test_a_seed_from_rest_needs_one_active_joint_and_an_exact_plan(planar_2r):
+    """Several active joints (a Sobol search) or a polished seed: refused by name, not
+    silently searched otherwise."""
+    from nonholo.planner import replan
+    from nonholo.search import SearchOptions
+
+    arm3 = nonholo.load("planar_3r")
+    p3 = nonholo.plan(arm3, [0, 0, 0], [0.6, -0.4, 1.2], scene=None)
+    with pytest.raises(nonholo.InputError, match="one active joint"):
+        replan(p3, [0.0, 0.0, 0.05], near=p3)
+    plan = nonholo.plan(planar_2r, [0, 0], (1.07, 0.93), scene=None)
+    with pytest.raises(nonholo.InputError, match="one active joint"):
+        replan(plan, [0.0, 0.05], near=plan, search_options=SearchOptions(mode="grid"))

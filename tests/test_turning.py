@@ -173,8 +173,9 @@ def test_a_seed_must_be_a_plan(planar_2r):
         replan(rest, [0.2, 0.35], start_rate=0.5, near=(0.3, 1.0))
     p = replan(rest, [0.2, 0.35], start_rate=0.5, near=rest)
     assert p.start_rate == 0.5 and p.check.defect <= 1e-6
-    with pytest.raises(nonholo.InputError, match="start_rate"):  # not silently ignored
-        replan(rest, [0.2, 0.35], near=p)
+    # From rest a seed's posture is searched about too (one active joint): not ignored.
+    again = replan(rest, [0.2, 0.35], near=p)
+    assert again.start_rate == 0.0 and "near a seed" in again.search.method
 
 
 def test_a_seed_outside_the_joint_limits_falls_back_on_the_whole_search(planar_2r, monkeypatch):

@@ -1,0 +1,47 @@
+"""The robust search (nonholo.robust): the plan with the least worst-case time over a set of
+models, and its search near a seed posture from rest (a closed loop's measured start)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import nonholo
+from nonholo.planner import replan
+from nonholo.robust import Uncertainty
+from nonholo.search import NEAR_SPAN, SearchOptions
+
+
+@pytest.mark.parametrize("goal", [(0.3, 2.8), (1.46, 0.93), (2.23, -1.87)])
+@pytest.mark.parametrize("off", [0.05, -0.05])
+def test_a_robust_search_near_a_seed_finds_the_windows_worst_case_optimum(planar_2r, goal,
+                                                                          off):
+    """The robust plan from the plan's start seeds the one from a start ``off`` rad away:
+    its worst time over the models (its other models at the ranking's accuracy) is the whole
+    robust search's (0.2 %) where that one's posture lies in the window; exact; fewer
+    integrations."""
+    u, opt = Uncertainty(), SearchOptions(min_free=0.1)
+    plan = nonholo.plan(planar_2r, [0, 0], goal, scene=None)
+    seed = replan(plan, plan.start, uncertainty=u, search_options=opt, sensitivity=False)
+    start = np.array([0.0, off])
+    local = replan(plan, start, uncertainty=u, search_options=opt, near=seed,
+                   sensitivity=False)
+    whole = replan(plan, start, uncertainty=u, search_options=opt, sensitivity=False)
+    assert "near a seed" in local.search.method and "robust over 3" in local.search.method
+    assert nonholo.check.passes(local.check)
+    assert np.isfinite(local.search.worst_total)
+    assert local.search.worst_total >= local.durations.total - 1e-9
+    if abs(whole.intermediate[0] - seed.intermediate[0]) <= NEAR_SPAN - 0.01:
+        assert local.search.worst_total <= 1.002 * whole.search.worst_total
+    assert local.search.evaluations < 0.5 * whole.search.evaluations
+
+
+def test_the_models_of_an_uncertainty_are_made_once_per_robot(planar_2r):
+    u = Uncertainty(mass=(-0.1, 0.1), inertia=(0.2,))
+    first, again = u.models(planar_2r), u.models(planar_2r)
+    assert len(first) == 3 and all(a is b for a, b in zip(first, again))
+    masses = [sum(i.mass for i in m.model.inertias[1:]) for m in first[:2]]
+    nominal = sum(i.mass for i in planar_2r.model.inertias[1:])
+    assert masses == pytest.approx([0.9 * nominal, 1.1 * nominal])
+    other = nonholo.load("planar_3r")
+    assert u.models(other)[0].n == 3 and Uncertainty().models(planar_2r)[0] is not first[0]

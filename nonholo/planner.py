@@ -358,7 +358,8 @@ def replan(plan: Plan, start: Any, *, start_rate: float = 0.0,
     search's time; the whole search runs when nothing there passes. From a turning start (e.g.
     a plan made ahead from a predicted state): its posture and Swing A factor
     (:mod:`nonholo.turning`); from rest (one active joint, an exact plan): its posture, within
-    :data:`~nonholo.search.NEAR_SPAN` (:func:`~nonholo.search.near_window`). ``sensitivity``:
+    :data:`~nonholo.search.NEAR_SPAN` (:func:`~nonholo.search.near_window`), with ``plan``'s
+    profiles (those of optimised ones are not searched again there). ``sensitivity``:
     False checks exactness alone (see :func:`~nonholo.check.verify`), for a plan run closed
     loop."""
     options = search_options if search_options is not None else SearchOptions()
@@ -380,7 +381,8 @@ def replan(plan: Plan, start: Any, *, start_rate: float = 0.0,
 
     def planned(seed: np.ndarray | None) -> Plan:
         with _collisions_named(cons):
-            found = (robust_search(problem, options, uncertainty, variants, near=seed)
+            found = (robust_search(problem, options, uncertainty,
+                                   variants if seed is None else None, near=seed)
                      if uncertainty is not None else search(problem, options, near=seed))
         result = _built(problem, found)
         return verified(result, problem, found, replay_rate, sensitivity) if verify else result

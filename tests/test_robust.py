@@ -45,3 +45,19 @@ def test_the_models_of_an_uncertainty_are_made_once_per_robot(planar_2r):
     assert masses == pytest.approx([0.9 * nominal, 1.1 * nominal])
     other = nonholo.load("planar_3r")
     assert u.models(other)[0].n == 3 and Uncertainty().models(planar_2r)[0] is not first[0]
+
+
+def test_a_robust_search_near_an_optimised_seed_keeps_its_profiles(planar_2r):
+    """Re-planned near itself with optimised profiles (what the closed loop does from a
+    measured start), a plan keeps its profiles (not searched again), and it is exact; its
+    own robust search ranked the profiles' pairings."""
+    u, opt = Uncertainty(), SearchOptions(min_free=0.1)
+    plan = nonholo.plan(planar_2r, [0, 0], (1.46, 0.93), optimize_profiles=True, scene=None)
+    seed = replan(plan, plan.start, uncertainty=u, search_options=opt, sensitivity=False)
+    assert "profile pairings" in seed.search.method
+    local = replan(seed, [0.0, 0.05], uncertainty=u, search_options=opt, near=seed,
+                   sensitivity=False)
+    assert "near a seed" in local.search.method and "pairings" not in local.search.method
+    assert (local.swing_a.profile, local.swing_b.profile) == (seed.swing_a.profile,
+                                                              seed.swing_b.profile)
+    assert nonholo.check.passes(local.check)

@@ -439,16 +439,18 @@ class Landing:
         rate_tolerance: ... and every joint slower than this, rad/s.
         start_tolerance: A start further than this off the plan's (rad), or with the passive
             joint turning faster than ``rate_tolerance``, is re-planned from the measured
-            state before the motion begins.
+            state before the motion begins (from rest with one active joint, searched first
+            near the plan's posture: ``replan(..., near=)``).
         latency: A re-plan's result is used this long after the state it starts from was
             measured (s): the arm holds meanwhile, and a plan from the turning passive joint
             starts from the angle predicted then. A re-plan whose computation takes longer
             would arrive late (the simulation reports the wall times).
         uncertainty: Model errors the plan from the start allows for
-            (:class:`~nonholo.robust.Uncertainty`, default every mass ±10 %): the motion is
-            re-planned before it begins for the least worst-case time over them (even from
-            the plan's own start; the nominal plan where no robust one exists). None:
-            re-planned only from a start off the plan's, for the least nominal time.
+            (:class:`~nonholo.robust.Uncertainty`, default every mass ±10 %): when the
+            controller is made (before the motion, from the plan's start at rest) the motion
+            is planned for the least worst-case time over them (the nominal plan where no
+            robust one exists), and so is a re-plan from a measured start. None: the plan
+            as it is, re-planned only from a start off it, for the least nominal time.
         robust_factor: The robust plan is taken while its worst time over the uncertainty
             is at most this multiple of the nominal plan's time.
         identify: Identify the inertial parameters from the swings before Swing B
@@ -573,8 +575,8 @@ PASSIVE_WEIGHT = 100.0
 PASSIVE_WEIGHT_FITTED = 1.0
 
 #: Kinds of :class:`Replan`.
-REPLAN_KINDS = ("start", "identified", "swing c ahead", "swing c re-timed", "swing c",
-                "correction")
+REPLAN_KINDS = ("before", "start", "identified", "swing c ahead", "swing c re-timed",
+                "swing c", "correction")
 #: Time step of the prediction of a swing's end state (s, RK4).
 PREDICT_STEP = 0.01
 #: Swing C is planned ahead unless the predicted wait for θ_pB is within this fraction of
@@ -600,7 +602,10 @@ class Replan:
     Attributes:
         t: When it was made, s (simulation time): the sample whose measurement it starts
             from (with a ``Landing.resolution``, from fits of the samples up to then).
-        kind: ``"start"`` (from the measured start), ``"identified"`` (the identification
+        kind: ``"before"`` (when the controller is made, before the motion: the plan
+            for the ``Landing.uncertainty``, from the plan's start at rest), ``"start"``
+            (from the measured start, off the plan's: at rest with one active joint, searched
+            first near the plan made before), ``"identified"`` (the identification
             at the end of a swing and Swing B re-integrated on the identified model: the wait
             for θ_pB), ``"swing c ahead"`` (a plan from the turning passive joint, made
             during the swing before it from its predicted end state), ``"swing c re-timed"``
@@ -612,8 +617,8 @@ class Replan:
         used: Whether the controller went on with it.
         budget: The time the loop gave its computation before the result was needed, s:
             the latency, for a plan made ahead the time left in the swing and the latency,
-            for a re-timed one the time until it starts. A wall time beyond it would delay
-            the arm by the difference.
+            for a re-timed one the time until it starts; inf for the plan made before the
+            motion. A wall time beyond it would delay the arm by the difference.
     """
 
     t: float
@@ -700,6 +705,7 @@ class LandingController:
         self._decide_at: float | None = None
         self._torques: deque[tuple[float, np.ndarray, float]] = deque()
         self._observer: Observer | None = None
+        self._before_motion()
 
     # The state the simulation records, from the swing in progress.
     @property
@@ -741,7 +747,8 @@ class LandingController:
         with the active joints at ``active`` (default as measured) and the passive joint
         turning at ``rate``, from the angle it will have when the plan starts (``latency``
         later, default the setting's), searched first near the plan ``near`` (one from a
-        nearby turning state); (None, wall) when there is none."""
+        nearby state, see :func:`~nonholo.planner.replan`); (None, wall) when there is
+        none."""
         import time
 
         from .planner import replan
@@ -756,7 +763,7 @@ class LandingController:
                          search_options=self._options(), uncertainty=uncertainty,
                          constraints=self.plan.constraints.tightened(
                              self.settings.limit_margin, self.robot),
-                         near=near if rate else None, sensitivity=False)
+                         near=near, sensitivity=False)
         except (NoPlanError, InputError):
             new = None
         return new, time.perf_counter() - began
@@ -769,27 +776,48 @@ class LandingController:
 
     # ---------------------------------------------------------------- decisions
 
+    def _robust(self, theta: np.ndarray) -> tuple[Plan | None, float]:
+        """From ``theta`` at rest: the plan for the uncertainty, unless its worst case costs
+        more than ``robust_factor`` × the nominal plan's time (then the nominal one, and
+        Swing C if the arm misses); (None, wall) when there is neither."""
+        new, wall = self._replan(theta, 0.0)
+        safe, more = self._replan(theta, 0.0, uncertainty=self.settings.uncertainty)
+        if safe is not None and (new is None or safe.search.worst_total
+                                 <= self.settings.robust_factor * new.durations.total):
+            new = safe
+        return new, wall + more
+
+    def _before_motion(self) -> None:
+        """With an uncertainty, the plan for it from the plan's start, made before the motion
+        (a polished plan is run as it is: a robust re-plan would be an exact one)."""
+        p = self.plan
+        if self.settings.uncertainty is None or p.kind != "exact":
+            return
+        new, wall = self._robust(p.start)
+        self.replans.append(Replan(0.0, "before", wall, new.durations.total if new is not None
+                                   else np.inf, new is not None, np.inf))
+        if new is not None:
+            self._use(new, 0.0)
+
     def _at_start(self, t: float, theta: np.ndarray, dtheta: np.ndarray) -> None:
-        r, cfg, p = self.robot, self.settings, self.plan
+        r, cfg, p = self.robot, self.settings, self.inner.plan
         rate = float(dtheta[r.p])
         turning = abs(rate) > cfg.rate_tolerance
-        # A polished plan is run as it is (a robust re-plan would be an exact one).
-        robust = cfg.uncertainty is not None and not turning and p.kind == "exact"
-        if (float(np.abs(theta - p.start).max()) <= cfg.start_tolerance and not turning
-                and not robust):
+        if float(np.abs(theta - p.start).max()) <= cfg.start_tolerance and not turning:
             return
-        new, wall = self._replan(theta, rate if turning else 0.0)
-        if robust:
-            # The robust plan, unless its worst case costs more than robust_factor × the
-            # nominal plan's time (then the nominal one, and Swing C if the arm misses).
-            safe, more = self._replan(theta, 0.0, uncertainty=cfg.uncertainty)
-            wall += more
-            if safe is not None and (new is None or safe.search.worst_total
-                                     <= cfg.robust_factor * new.durations.total):
-                new = safe
-        used = new is not None
+        if turning or p.kind != "exact":
+            new, wall = self._replan(theta, rate if turning else 0.0)
+        elif r.a.size == 1:  # near the plan made before, for what it was made for
+            robust = np.isfinite(p.search.worst_total)
+            new, wall = self._replan(theta, 0.0, near=p,
+                                     uncertainty=cfg.uncertainty if robust else None)
+        elif cfg.uncertainty is not None:
+            new, wall = self._robust(theta)
+        else:
+            new, wall = self._replan(theta, 0.0)
         self.replans.append(Replan(t, "start", wall, cfg.latency + new.durations.total
-                                   if new is not None else np.inf, used, cfg.latency))
+                                   if new is not None else np.inf, new is not None,
+                                   cfg.latency))
         if new is not None:
             self._use(new, t + cfg.latency)
 

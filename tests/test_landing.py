@@ -116,7 +116,9 @@ def test_replans_are_reported_with_their_wall_times(arm):
     plan = nonholo.plan(arm, [0, 0], (1.07, -0.93))
     sim = simulate(plan, mass_error=0.05, passive_error=0.05)
     kinds = [r.kind for r in sim.replans]
-    assert kinds[0] == "start" and "identified" in kinds
+    # the robust plan made before the motion (nothing waits for it), then the measured start
+    assert kinds[:2] == ["before", "start"] and "identified" in kinds
+    assert sim.replans[0].budget == np.inf and sim.replans[1].budget == pytest.approx(0.05)
     assert all(k in REPLAN_KINDS for k in kinds)
     assert all(r.wall > 0 for r in sim.replans)
     assert all(0 <= r.t <= sim.samples.t[-1] for r in sim.replans)
@@ -127,14 +129,16 @@ def test_replans_are_reported_with_their_wall_times(arm):
 
 def test_a_plan_without_errors_runs_as_planned(arm):
     """No error and no uncertainty to plan for: no re-plan at the start, the plan's own
-    timing, and it lands. With the default uncertainty the start is re-planned robustly."""
+    timing, and it lands. With the default uncertainty the robust plan is made before the
+    motion, and the start (where the plan's is) is not re-planned."""
     plan = nonholo.plan(arm, [0, 0], (1.07, -0.93))
     sim = simulate(plan, landing=Landing(uncertainty=None))
     assert "start" not in [r.kind for r in sim.replans]
     assert sim.finished_at == pytest.approx(plan.durations.total, abs=0.01)
     assert sim.final_error < 1e-3
     robust = simulate(plan)
-    assert robust.replans[0].kind == "start" and robust.replans[0].used
+    kinds = [r.kind for r in robust.replans]
+    assert kinds[0] == "before" and robust.replans[0].used and "start" not in kinds
     assert robust.final_error < 1e-3
 
 
@@ -210,7 +214,8 @@ def test_cli_simulate_defaults_to_landing(capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["controller"] == "landing"
     assert out["final_error"] <= TOL and out["final_rate"] <= TOL
-    assert out["replans"] and out["replans"][0]["kind"] == "start"
+    assert [r["kind"] for r in out["replans"][:2]] == ["before", "start"]
+    assert out["replans"][0]["budget"] is None  # inf: made before the motion
     code = main(["simulate", "--robot", "planar_2r", "--start", "0", "0", "--goal", "1.07",
                  "-0.93", "--mass-error", "0.05"])
     text = capsys.readouterr().out
@@ -288,7 +293,7 @@ def test_swing_c_is_planned_ahead_from_the_predicted_end_state(arm, monkeypatch)
     assert landed(at_end, plan)
     kinds = [r.kind for r in at_end.replans if r.used]
     assert "swing c" in kinds and "swing c ahead" not in kinds
-    assert all(r.budget == latency for r in at_end.replans)
+    assert all(r.budget == latency for r in at_end.replans if r.kind != "before")
     with pytest.raises(nonholo.InputError, match="lookahead"):
         Landing(lookahead=-0.1)
 

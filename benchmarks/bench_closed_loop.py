@@ -17,7 +17,9 @@ plan's total + 1 s. The landing controller's re-plans are simulated with a 50 ms
 Swing C planned ahead has the rest of its swing too: its budget). The column "landed, wall in
 motion" adds to the finish every re-plan's wall time beyond its budget that the arm, moving,
 would have waited for (Swing C, corrections); "landed, wall" also the plan from the measured
-start, which the arm waits for at rest before the motion.
+start, which the arm waits for at rest before the motion. The robust plan the controller
+makes when it is made, from the plan's own start ("before"), is no re-plan in the loop:
+nothing waits for it (its budget is infinite), and its wall time is listed apart.
 """
 
 from __future__ import annotations

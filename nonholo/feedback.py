@@ -44,6 +44,7 @@ from .check import Retiming, passes
 from .errors import InputError, NoPlanError
 from .estimate import AngleHistory, Observer, window
 from .integrate import PassivePath, QuinticSpline, _as_batch, integrate_swing
+from .profiles import Cycloid
 from .model import UnderactuatedRobot
 from .constants import TWO_PI
 from .results import Phase, Plan
@@ -439,8 +440,10 @@ class Landing:
         rate_tolerance: ... and every joint slower than this, rad/s.
         start_tolerance: A start further than this off the plan's (rad), or with the passive
             joint turning faster than ``rate_tolerance``, is re-planned from the measured
-            state before the motion begins (from rest with one active joint, searched first
-            near the plan's posture: ``replan(..., near=)``).
+            state before the motion begins (from rest with one active joint and the paper's
+            cycloid profiles, searched first near the plan's posture: ``replan(..., near=)``,
+            and over everything where the time found there is more than ``robust_factor`` ×
+            the plan's).
         latency: A re-plan's result is used this long after the state it starts from was
             measured (s): the arm holds meanwhile, and a plan from the turning passive joint
             starts from the angle predicted then. A re-plan whose computation takes longer
@@ -807,10 +810,23 @@ class LandingController:
             return
         if turning or p.kind != "exact":
             new, wall = self._replan(theta, rate if turning else 0.0)
-        elif r.a.size == 1:  # near the plan made before, for what it was made for
+        elif r.a.size == 1 and all(isinstance(sw.profile, Cycloid)
+                                   for sw in (p.swing_a, p.swing_b)):
+            # Near the plan made before, for what it was made for. (Optimised profiles: the
+            # whole search, which optimises them for the measured start; near, with them kept
+            # or ranked again in the window, 95.5 % and 96.0 % of the Fig. 4 grid's runs
+            # landed against 97.3 %.)
             robust = np.isfinite(p.search.worst_total)
             new, wall = self._replan(theta, 0.0, near=p,
                                      uncertainty=cfg.uncertainty if robust else None)
+            worst = (lambda q: q.search.worst_total) if robust else (
+                lambda q: q.durations.total)
+            if new is None or not worst(new) <= cfg.robust_factor * worst(p):
+                # The time jumped there (a passage missed, an edge passed; the optimum may lie
+                # outside the window): the whole search.
+                again, more = (self._robust(theta) if cfg.uncertainty is not None
+                               else self._replan(theta, 0.0))
+                new, wall = again, wall + more
         elif cfg.uncertainty is not None:
             new, wall = self._robust(theta)
         else:

@@ -407,3 +407,58 @@ def test_the_plan_made_ahead_is_retimed_to_the_measured_passive_state(arm, monke
         assert abs(sim.samples.dq[k, arm.p] - new.start_rate) < 3e-3
     with pytest.raises(nonholo.InputError, match="ahead_slack"):
         Landing(ahead_slack=-0.01)
+
+
+@pytest.mark.parametrize("goal", [(0.3, 2.8), (1.46, -0.93), (2.61, 1.87)])
+def test_a_measured_start_is_planned_near_the_plan_made_before(arm, goal):
+    """The robust plan (or the nominal one, where the robust one costs too much) is made when
+    the controller is, from the plan's start; from a measured start 0.05 rad off it, the loop
+    searches about its posture only (robust where it is, exact), and the arm lands."""
+    plan = nonholo.plan(arm, [0, 0], goal, scene=None)
+    ctrl = LandingController(plan)
+    before = ctrl.inner.plan
+    robust = bool(np.isfinite(before.search.worst_total))
+    assert ctrl.replans[0].kind == "before" and ctrl.replans[0].used
+    ctrl.command(0.0, np.array([0.0, 0.05]), np.zeros(2))
+    start = ctrl.inner.plan
+    assert ctrl.replans[-1].kind == "start" and ctrl.replans[-1].used
+    assert "near a seed" in start.search.method
+    assert ("robust" in start.search.method) == robust
+    assert start.start[arm.p] == pytest.approx(0.05) and nonholo.check.passes(start.check)
+    time = (lambda q: q.search.worst_total) if robust else (lambda q: q.durations.total)
+    assert time(start) <= Landing().robust_factor * time(before)
+    sim = simulate(plan, mass_error=0.05, passive_error=0.05)
+    assert landed(sim, plan), (sim.final_error, sim.finished_at)
+
+
+def test_a_jump_near_the_plan_made_before_or_optimised_profiles_take_the_whole_search(
+        arm, monkeypatch):
+    """Where the window's worst time is more than robust_factor × the plan's (a passage missed
+    on a model: the optimum may lie elsewhere), the whole search decides; with optimised
+    profiles the whole search runs at once (it optimises them for the measured start)."""
+    import dataclasses
+
+    import nonholo.planner as planner
+
+    replan, seen = planner.replan, []
+
+    def jumpy(plan, start, **kw):  # noqa: ANN001, ANN202
+        out = replan(plan, start, **kw)
+        seen.append(kw.get("near") is not None)
+        if kw.get("near") is not None:
+            return dataclasses.replace(out, search=dataclasses.replace(
+                out.search, worst_total=100.0 * out.search.worst_total))
+        return out
+
+    monkeypatch.setattr(planner, "replan", jumpy)
+    plan = nonholo.plan(arm, [0, 0], (1.46, -0.93), scene=None)
+    ctrl = LandingController(plan)
+    seen.clear()
+    ctrl.command(0.0, np.array([0.0, 0.05]), np.zeros(2))
+    assert seen[0] and not any(seen[1:]) and len(seen) == 3  # near, then nominal and robust
+    assert "near a seed" not in ctrl.inner.plan.search.method
+    opt = nonholo.plan(arm, [0, 0], (1.46, -0.93), optimize_profiles=True, scene=None)
+    ctrl = LandingController(opt)
+    seen.clear()
+    ctrl.command(0.0, np.array([0.0, 0.05]), np.zeros(2))
+    assert seen == [False, False] and ctrl.replans[-1].used

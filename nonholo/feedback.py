@@ -816,7 +816,7 @@ class LandingController:
             # whole search, which optimises them for the measured start; near, with them kept
             # or ranked again in the window, 95.5 % and 96.0 % of the Fig. 4 grid's runs
             # landed against 97.8 %, bench_closed_loop.)
-            robust = np.isfinite(p.search.worst_total)
+            robust = cfg.uncertainty is not None and np.isfinite(p.search.worst_total)
             new, wall = self._replan(theta, 0.0, near=p,
                                      uncertainty=cfg.uncertainty if robust else None)
             worst = (lambda q: q.search.worst_total) if robust else (

@@ -39,7 +39,7 @@ from .integrate import RK4
 from .model import UnderactuatedRobot
 from .problem import Problem
 from .replay import simulate_open_loop
-from .results import MAX_CHECK_SAMPLES, Check, Plan, build_plan
+from .results import MAX_CHECK_SAMPLES, Check, Plan, build_plan, times_at
 from .search import Found
 
 log = logging.getLogger(__name__)
@@ -267,9 +267,7 @@ def _limit_times(plan: Plan, rate: float, oversample: float = 1.0) -> np.ndarray
     T, d = plan.durations.total, plan.durations
     rate = oversample * rate
     if plan.kind != "exact":
-        m = int(np.floor(T * rate + 1e-9)) + 1
-        t = np.arange(m) / rate
-        return t if t[-1] >= T else np.append(t, T)
+        return times_at(T, rate)
     t1, t2 = d.swing_a, d.swing_a + d.free
     parts = [np.zeros(1)]
     for lo, length, per_second in (

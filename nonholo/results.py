@@ -30,6 +30,13 @@ from .swing import Swing
 MAX_CHECK_SAMPLES = 200_000
 
 
+def times_at(total: float, rate: float) -> np.ndarray:
+    """Times (s) at ``rate`` Hz from 0 to ``total`` inclusive (the last one at ``total``)."""
+    m = int(np.floor(total * rate + 1e-9)) + 1
+    t = np.arange(m) / rate
+    return t if t[-1] >= total else np.append(t, total)
+
+
 class Phase(IntEnum):
     """The phase of a positioning (Sec. 3.2), as stored in a ``phase`` array of samples."""
 
@@ -127,9 +134,9 @@ class Check:
     def scaled(self, factor: float) -> Check:
         """The check of the plan ``factor`` times as fast (:meth:`Plan.scaled`), without
         simulating it again: the original's multiple shooting, in the scaled plan's time (its
-        ``segments`` each :data:`~nonholo.check.SEGMENT` / ``factor`` s long, and
-        :data:`~nonholo.check.SEGMENT_FREE` / ``factor`` in the free rotation, where a fresh
-        :func:`~nonholo.check.verify` would cut them ``factor`` times as long).
+        swings' ``segments`` the same in s, as a fresh :func:`~nonholo.check.verify` cuts
+        them; in the free rotation each :data:`~nonholo.check.SEGMENT_FREE` / ``factor`` s
+        long, where a fresh check would cut them :data:`~nonholo.check.SEGMENT_FREE` long).
         Time-scaling commutes with it exactly: the scaled motion's torques are
         τ' = f² (τ − g) + g, so ABA gives θ̈' = f² θ̈ at the same angles with θ̇' = f θ̇, and
         every RK4 stage of a segment ``factor`` times as short is the original's, its rate
@@ -346,12 +353,7 @@ class Plan:
 
     def sample_rate(self, rate: float = 1000.0) -> Samples:
         """Samples at ``rate`` Hz from 0 to the total time inclusive."""
-        T = self.durations.total
-        m = int(np.floor(T * rate + 1e-9)) + 1
-        t = np.arange(m) / rate
-        if t[-1] < T:
-            t = np.append(t, T)
-        return self.sample(t)
+        return self.sample(times_at(self.durations.total, rate))
 
     def passive_residual(self, points_per_second: float = 2000.0) -> float:
         """max |τ_p| (N m) by RNEA on the planned θ, θ̇, θ̈ along a dense sampling (at most

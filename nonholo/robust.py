@@ -37,7 +37,8 @@ from .model import UnderactuatedRobot, perturbed
 from .problem import Ends, Problem
 from .profiles import Profile
 from .search import (_DENSITY, _NODE_STEP, NEAR_MINIMA, NEAR_NODE_STEP, Found, SearchOptions,
-                     SearchReport, _local_minima, _sobol_candidates, near_window, splined_ends)
+                     SearchReport, _local_minima, _sobol_candidates, near_window,
+                     posture_range, splined_ends)
 
 #: Postures integrated in full on every model (the robust ranking's best local minima, each
 #: with its neighbours on the fine grid).
@@ -162,9 +163,8 @@ def robust_search(problem: Problem, options: SearchOptions, uncertainty: Uncerta
     chosen = problem.profiles
     if r.a.size == 1:
         pairs = variants or [problem.profiles]
-        lo, hi = r.lower[r.a][0], r.upper[r.a][0]
         if near is None:
-            a, b = max(-options.span, lo - x0), min(options.span, hi - x0)
+            a, b = posture_range(problem, options.span)
             node_step, minima = _NODE_STEP, MINIMA
         else:
             a, b = near_window(problem, near)

@@ -267,6 +267,14 @@ def splined_ends(problem: Problem, e: Ends, nodes: np.ndarray, fine: np.ndarray,
                        th_b, rate_b, k_b, np.interp(fine, nodes, e.inside_b.astype(float)))
 
 
+def posture_range(problem: Problem, span: float) -> tuple[float, float]:
+    """One active joint: the postures θ_a0 ± ``span`` within the joint's limits, as offsets
+    from the start θ_a0 (rad)."""
+    r = problem.robot
+    x0 = float(problem.start_a[0])
+    return max(-span, r.lower[r.a][0] - x0), min(span, r.upper[r.a][0] - x0)
+
+
 def near_window(problem: Problem, near: np.ndarray) -> tuple[float, float]:
     """The postures a search near the seed posture ``near`` (1,) rad looks at: within
     :data:`NEAR_SPAN` of it and the joint's limits, as offsets from the start (rad).
@@ -308,12 +316,10 @@ def _search_1d(problem: Problem, span: float, step: float, node_step: float,
 
     ``window`` (a, b): the postures θ_a0 + a to θ_a0 + b instead (rad; :func:`near_window`).
     """
-    r = problem.robot
     variants = variants or [problem.profiles]
     G = len(variants)
     x0 = float(problem.start_a[0])
-    lo, hi = r.lower[r.a][0], r.upper[r.a][0]
-    a, b = (max(-span, lo - x0), min(span, hi - x0)) if window is None else window
+    a, b = posture_range(problem, span) if window is None else window
     m = max(4, int(np.ceil((b - a) / node_step)))
     nodes = np.linspace(a, b, m + 1)
     ends = problem.ends_many([(x0 + nodes[:, None], pa, pb) for pa, pb in variants],

@@ -38,7 +38,7 @@ from .connection import Connection, connect, mask, take, take_rows
 from .constants import TWO_PI
 from .errors import NoPlanError
 from .problem import Ends, Problem
-from .search import (Found, SearchOptions, SearchReport, _sobol_candidates,
+from .search import (Found, SearchOptions, SearchReport, _sobol_candidates, posture_range,
                      ranking_integrator)
 
 log = logging.getLogger(__name__)
@@ -106,8 +106,7 @@ def _postures(problem: Problem, options: SearchOptions) -> np.ndarray:
     r = problem.robot
     if r.a.size == 1:
         x0 = float(problem.start_a[0])
-        lo, hi = r.lower[r.a][0], r.upper[r.a][0]
-        a, b = max(-options.span, lo - x0), min(options.span, hi - x0)
+        a, b = posture_range(problem, options.span)
         m = max(4, int(np.ceil((b - a) / NODE_STEP)))
         nodes = np.linspace(a, b, m + 1)
         nodes = nodes[np.abs(nodes) > 1e-9]

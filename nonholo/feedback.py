@@ -440,10 +440,17 @@ class Landing:
         rate_tolerance: ... and every joint slower than this, rad/s.
         start_tolerance: A start further than this off the plan's (rad), or with the passive
             joint turning faster than ``rate_tolerance``, is re-planned from the measured
-            state before the motion begins (from rest with one active joint and the paper's
-            cycloid profiles, searched first near the plan's posture: ``replan(..., near=)``,
-            and over everything where the time found there is more than ``robust_factor`` ×
-            the plan's).
+            state before the motion begins (from rest, searched first near the plan's
+            posture with its profiles: ``replan(..., near=)``; over everything where the
+            time found there is more than ``robust_factor`` × the plan's, or with optimised
+            profiles ``near_factor`` ×).
+        near_factor: From a measured start, a plan near the plan's posture that keeps its
+            optimised profiles (one active joint) is taken while its (worst) time is at
+            most this multiple of the plan's; beyond, the whole search optimises the
+            profiles for the measured start. (The profiles' optimum moves with the start:
+            from starts 0.05 rad off over the Fig. 4 grid, near the robust plan with its
+            profiles kept was more than 1 % longer than the whole search in 27 of 112
+            cases, against 4 of 112 with the cycloid.)
         latency: A re-plan's result is used this long after the state it starts from was
             measured (s): the arm holds meanwhile, and a plan from the turning passive joint
             starts from the angle predicted then. A re-plan whose computation takes longer
@@ -519,6 +526,7 @@ class Landing:
     latency: float = 0.05
     uncertainty: Uncertainty | None = Uncertainty()
     robust_factor: float = 1.5
+    near_factor: float = 1.05
     identify: bool = True
     passive_weight: float | None = None
     ridge: float = 1e-6
@@ -542,7 +550,8 @@ class Landing:
             raise InputError(f"Landing.passive_weight must be a positive number or None, got "
                              f"{self.passive_weight!r}")
         for name in ("tolerance", "rate_tolerance", "start_tolerance",
-                     "kappa_tolerance", "max_correction_time", "robust_factor"):
+                     "kappa_tolerance", "max_correction_time", "robust_factor",
+                     "near_factor"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
                 raise InputError(f"Landing.{name} must be a positive number, got {v!r}")
@@ -810,27 +819,23 @@ class LandingController:
             return
         if turning or p.kind != "exact":
             new, wall = self._replan(theta, rate if turning else 0.0)
-        elif r.a.size == 1 and all(isinstance(sw.profile, Cycloid)
-                                   for sw in (p.swing_a, p.swing_b)):
-            # Near the plan made before, for what it was made for. (Optimised profiles: the
-            # whole search, which optimises them for the measured start; near, with them kept
-            # or ranked again in the window, 95.5 % and 96.0 % of the Fig. 4 grid's runs
-            # landed against 97.8 %, bench_closed_loop.)
+        else:
+            # Near the plan made before, for what it was made for.
             robust = cfg.uncertainty is not None and np.isfinite(p.search.worst_total)
             new, wall = self._replan(theta, 0.0, near=p,
                                      uncertainty=cfg.uncertainty if robust else None)
             worst = (lambda q: q.search.worst_total) if robust else (
                 lambda q: q.durations.total)
-            if new is None or not worst(new) <= cfg.robust_factor * worst(p):
+            kept = r.a.size == 1 and not all(isinstance(sw.profile, Cycloid)
+                                             for sw in (p.swing_a, p.swing_b))
+            factor = cfg.near_factor if kept else cfg.robust_factor
+            if new is None or not worst(new) <= factor * worst(p):
                 # The time jumped there (a passage missed, an edge passed; the optimum may lie
-                # outside the window): the whole search.
+                # outside the window, or optimised profiles be better otherwise): the whole
+                # search.
                 again, more = (self._robust(theta) if cfg.uncertainty is not None
                                else self._replan(theta, 0.0))
                 new, wall = again, wall + more
-        elif cfg.uncertainty is not None:
-            new, wall = self._robust(theta)
-        else:
-            new, wall = self._replan(theta, 0.0)
         self.replans.append(Replan(t, "start", wall, cfg.latency + new.durations.total
                                    if new is not None else np.inf, new is not None,
                                    cfg.latency))

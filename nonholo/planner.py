@@ -357,8 +357,9 @@ def replan(plan: Plan, start: Any, *, start_rate: float = 0.0,
     state whose intermediate posture the search looks about first, a fraction of the whole
     search's time; the whole search runs when nothing there passes. From a turning start (e.g.
     a plan made ahead from a predicted state): its posture and Swing A factor
-    (:mod:`nonholo.turning`); from rest (one active joint, an exact plan): its posture, within
-    :data:`~nonholo.search.NEAR_SPAN` (:func:`~nonholo.search.near_window`), with ``plan``'s
+    (:mod:`nonholo.turning`); from rest (an exact plan): its posture, within
+    :data:`~nonholo.search.NEAR_SPAN` (one active joint: :func:`~nonholo.search.near_window`;
+    several: a pattern search from it, :func:`~nonholo.search.near_refined`), with ``plan``'s
     profiles (those of optimised ones are not searched again there). ``sensitivity``:
     False checks exactness alone (see :func:`~nonholo.check.verify`), for a plan run closed
     loop."""
@@ -368,11 +369,11 @@ def replan(plan: Plan, start: Any, *, start_rate: float = 0.0,
     if near is not None and not isinstance(near, Plan):
         raise InputError(f"near must be a nonholo.Plan (its intermediate posture and Swing A "
                          f"factor seed the search), got {type(near).__name__}")
-    if near is not None and not start_rate and (
-            problem.robot.a.size != 1 or options.mode != "fast" or near.kind != "exact"):
-        raise InputError("near seeds a search from rest with one active joint (the fast "
-                         "search, an exact plan's posture), or from a turning start (give a "
-                         "start_rate); leave it out")
+    if near is not None and not start_rate and (options.mode != "fast"
+                                                or near.kind != "exact"):
+        raise InputError("near seeds a search from rest with the fast search and an exact "
+                         "plan's posture, or one from a turning start (give a start_rate); "
+                         "leave it out")
     if start_rate:
         return plan_turning(problem, options, start_rate, verify, replay_rate, near,
                             sensitivity)

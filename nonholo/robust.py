@@ -37,8 +37,8 @@ from .model import UnderactuatedRobot, perturbed
 from .problem import Ends, Problem
 from .profiles import Profile
 from .search import (_DENSITY, _NODE_STEP, NEAR_MINIMA, NEAR_NODE_STEP, Found, SearchOptions,
-                     SearchReport, _local_minima, _sobol_candidates, near_window,
-                     posture_range, splined_ends)
+                     SearchReport, _local_minima, _sobol_candidates, near_refined,
+                     near_window, posture_range, splined_ends)
 
 #: Postures integrated in full on every model (the robust ranking's best local minima, each
 #: with its neighbours on the fine grid).
@@ -144,23 +144,35 @@ def robust_search(problem: Problem, options: SearchOptions, uncertainty: Uncerta
     ``variants`` (one active joint): (Swing A, Swing B) profile pairs whose every pairing
     (Swing A of one, Swing B of another) is ranked too, as the profiles' optimisation does.
 
-    ``near`` (one active joint): a posture (1,) rad, e.g. of a plan from a nearby start, about
-    which alone the search looks (:func:`~nonholo.search.near_window`), its finalists
-    integrated in full on the nominal model, the other models' ends at them splined from the
-    ranking (a fraction of the whole search's time; the report's worst time is then as
-    accurate as the ranking integrator).
+    ``near``: a posture (n-1,) rad, e.g. of a plan from a nearby start, about which alone the
+    search looks, a fraction of the whole search's time. One active joint: within
+    :func:`~nonholo.search.near_window`, its finalists integrated in full on the nominal
+    model, the other models' ends at them splined from the ranking (the report's worst time
+    is then as accurate as the ranking integrator). Several: the worst time's pattern search
+    from it (:func:`~nonholo.search.near_refined`), the refined posture and the seed
+    integrated in full on every model.
 
     Raises:
         NoPlanError: no posture can be joined on every model.
     """
     r = problem.robot
-    if near is not None and r.a.size != 1:
-        raise InputError("a robust search near a seed posture needs one active joint")
     problems = [problem] + [_on(problem, m) for m in uncertainty.models(r)]
     for p in problems[1:]:
         p.ranking = problem.ranking
     x0 = float(problem.start_a[0])
     chosen = problem.profiles
+    if near is not None and r.a.size != 1:
+        def worst(x: np.ndarray) -> np.ndarray:
+            return _worst(problem, [_tuple(p.ends(x, coarse=True)) for p in problems]).worst
+
+        cands, how = near_refined(problem, near, options.seed, worst)
+        method = f"robust over {len(problems)} models: {how}"
+        f = _finalists(problem, problems, cands, chosen, method, len(cands), len(cands),
+                       float(worst(cands[-1:])[0]))
+        if f is None:
+            raise NoPlanError(f"no posture near the seed ({method}) can be joined to the goal "
+                              f"on every model of the uncertainty {uncertainty}")
+        return f[1]
     if r.a.size == 1:
         pairs = variants or [problem.profiles]
         if near is None:

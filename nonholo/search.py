@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -290,6 +291,70 @@ def near_window(problem: Problem, near: np.ndarray) -> tuple[float, float]:
     return lo - x0, hi - x0
 
 
+#: A search near a seed posture with several active joints: the pattern search's first step,
+#: its smallest one (rad), its most rounds, and its random directions per round (besides ±
+#: each joint's, at one length).
+NEAR_ND_STEP, NEAR_ND_MIN_STEP, NEAR_ND_ROUNDS, NEAR_ND_RANDOM = NEAR_SPAN / 2.0, 2e-3, 12, 2
+
+
+def near_box(problem: Problem, near: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Several active joints: the postures a search near the seed posture ``near`` (n-1,) rad
+    looks at, within :data:`NEAR_SPAN` of it on every joint and within the joints' limits
+    (lower, upper), rad.
+
+    Raises:
+        NoPlanError: the seed lies beyond the joints' limits.
+    """
+    r = problem.robot
+    c = np.asarray(near, dtype=float).reshape(-1)
+    lo = np.maximum(c - NEAR_SPAN, r.lower[r.a])
+    hi = np.minimum(c + NEAR_SPAN, r.upper[r.a])
+    if not np.all(hi > lo):
+        raise NoPlanError(f"the seed posture {np.round(c, 4).tolist()} rad lies beyond the "
+                          "joints' limits")
+    return lo, hi
+
+
+def near_refined(problem: Problem, near: np.ndarray, seed: int,
+                 objective: Callable[[np.ndarray], np.ndarray] | None = None
+                 ) -> tuple[np.ndarray, str]:
+    """Several active joints: the pattern search (:func:`_refine_nd`) from the seed posture
+    ``near`` (n-1,) rad within :func:`near_box`, on ``objective`` (default the ranking's
+    total time). Returns the candidates to integrate in full, (2, n-1) rad (the refined
+    posture and the seed within the box), and the method's description."""
+    lo, hi = near_box(problem, near)
+    c = np.clip(np.asarray(near, dtype=float).reshape(1, -1), lo, hi)
+    f = objective if objective is not None else (
+        lambda x: problem.total(x, coarse=True))
+    best, _ = _refine_nd(problem, c, f(c), NEAR_ND_STEP, iterations=NEAR_ND_ROUNDS,
+                         min_step=NEAR_ND_MIN_STEP, seed=seed, scales=(1.0,),
+                         random_dirs=NEAR_ND_RANDOM, objective=f, bounds=(lo, hi))
+    return (np.stack([best, c[0]]),
+            f"pattern search near a seed posture (within ±{NEAR_SPAN:.4g} rad)")
+
+
+def _search_near_several(problem: Problem, options: SearchOptions, near: np.ndarray
+                         ) -> Found:
+    """The fast search of several active joints near a seed posture (:func:`near_refined`),
+    its two candidates integrated in full.
+
+    Raises:
+        NoPlanError: neither can be joined to the goal.
+    """
+    fin, method = near_refined(problem, near, options.seed)
+    e = problem.ends(fin, table=True)
+    conn = problem.connect(e)
+    j = int(np.argmin(conn.total))
+    if not np.isfinite(conn.total[j]):
+        raise NoPlanError("no posture near the seed can be joined to the goal")
+    report = SearchReport(method=method, candidates=len(fin), feasible=int(
+        np.isfinite(conn.total).sum()), best_grid_total=float(conn.total[-1]),
+        refined_total=float(conn.total[j]), evaluations=problem.evaluations)
+    return Found(fin[j], take(conn, j), e.path_a.rows(slice(j, j + 1)),
+                 e.path_b.rows(slice(j, j + 1)), problem.profiles, report, fin[np.argsort(
+                     conn.total, kind="stable")])
+
+
 def _search_1d(problem: Problem, span: float, step: float, node_step: float,
                density: int, minima: int,
                variants: list[tuple[Profile, Profile]] | None = None,
@@ -414,7 +479,10 @@ def _search_1d(problem: Problem, span: float, step: float, node_step: float,
 def _refine_nd(problem: Problem, starts: np.ndarray, start_totals: np.ndarray, step: float,
                iterations: int = 30, min_step: float = 1e-3, seed: int = 0,
                scales: tuple[float, ...] = (1.0, 0.25),
-               random_dirs: int | None = None) -> tuple[np.ndarray, float]:
+               random_dirs: int | None = None,
+               objective: Callable[[np.ndarray], np.ndarray] | None = None,
+               bounds: tuple[np.ndarray, np.ndarray] | None = None
+               ) -> tuple[np.ndarray, float]:
     """Batched multi-start, multi-scale pattern search for several active joints.
 
     Every start keeps a step h. Each iteration evaluates, for every start still running and
@@ -423,11 +491,18 @@ def _refine_nd(problem: Problem, starts: np.ndarray, start_totals: np.ndarray, s
     and sets h to twice the length that found it (at most ``step``); when nothing improves, h
     shrinks by 3/min(scales). A start stops when h < ``min_step`` (rad). Returns the best
     posture found: never worse than the best start.
+
+    ``objective`` maps postures (B, n-1) to the times to minimise, s (default the ranking's
+    total time); ``bounds`` (lower, upper) rad keep the postures within (default the active
+    joints' limits).
     """
     k, na = starts.shape
     rng = np.random.default_rng(seed)
     robot = problem.robot
-    lo, hi = robot.lower[robot.a], robot.upper[robot.a]
+    lo, hi = bounds if bounds is not None else (robot.lower[robot.a], robot.upper[robot.a])
+    if objective is None:
+        def objective(x: np.ndarray) -> np.ndarray:
+            return problem.total(x, coarse=True)
     sc = np.asarray(scales, dtype=float)
     n_rand = 2 * na if random_dirs is None else int(random_dirs)
     centres, totals = starts.copy(), start_totals.astype(float).copy()
@@ -443,7 +518,7 @@ def _refine_nd(problem: Problem, starts: np.ndarray, start_totals: np.ndarray, s
         unit = np.tile(dirs, (sc.size, 1))
         lengths = h[running][:, None] * np.repeat(sc, len(dirs))[None, :]  # (r, m)
         cands = np.clip(centres[running][:, None, :] + lengths[..., None] * unit[None], lo, hi)
-        got = problem.total(cands.reshape(-1, na), coarse=True).reshape(running.size, m)
+        got = objective(cands.reshape(-1, na)).reshape(running.size, m)
         best = np.argmin(got, axis=1)
         for j, i in enumerate(running):
             if got[j, best[j]] < totals[i]:
@@ -740,17 +815,22 @@ def search(problem: Problem, options: SearchOptions, family: type | None = None,
 
     Several active joints with ``family``: ``cycloid`` is the same problem with the paper's
     profiles, whose own optimum is ranked too. ``alternatives`` (one active joint, the fast
-    search): see :attr:`Found.alternatives`. ``near`` (one active joint, the fast search): a
-    posture (1,) rad about which alone the search looks (:func:`near_window`).
+    search): see :attr:`Found.alternatives`. ``near`` (the fast search): a posture (n-1,)
+    rad about which alone the search looks (one active joint: :func:`near_window`; several:
+    :func:`near_refined`, without ``family``).
 
     Raises:
         NoPlanError: no candidate meets the sign condition within the constraints (with
             ``near``: none of the window's).
     """
     if near is not None:
-        if options.mode != "fast" or problem.robot.a.size != 1:
-            raise InputError("a search near a seed posture is the fast search of one active "
-                             "joint")
+        if options.mode != "fast":
+            raise InputError("a search near a seed posture is the fast search")
+        if problem.robot.a.size != 1:
+            if family is not None:
+                raise InputError("a search near a seed posture with several active joints "
+                                 "keeps the profiles: drop optimize_profiles")
+            return _search_near_several(problem, options, near)
         found = _search_one_joint(problem, options, family, alternatives, near)
         if found is None:
             raise NoPlanError("no posture near the seed can be joined to the goal")

@@ -434,31 +434,47 @@ def test_a_measured_start_is_planned_near_the_plan_made_before(arm, goal):
 def test_a_jump_near_the_plan_made_before_or_optimised_profiles_take_the_whole_search(
         arm, monkeypatch):
     """Where the window's worst time is more than robust_factor × the plan's (a passage missed
-    on a model: the optimum may lie elsewhere), the whole search decides; with optimised
-    profiles the whole search runs at once (it optimises them for the measured start)."""
+    on a model: the optimum may lie elsewhere), the whole search decides. With optimised
+    profiles (kept near the plan), more than near_factor × already: the whole search then
+    optimises them for the measured start."""
     import dataclasses
 
     import nonholo.planner as planner
 
-    replan, seen = planner.replan, []
+    replan, seen, scale = planner.replan, [], [100.0]
 
     def jumpy(plan, start, **kw):  # noqa: ANN001, ANN202
         out = replan(plan, start, **kw)
         seen.append(kw.get("near") is not None)
         if kw.get("near") is not None:
             return dataclasses.replace(out, search=dataclasses.replace(
-                out.search, worst_total=100.0 * out.search.worst_total))
+                out.search, worst_total=scale[0] * out.search.worst_total))
         return out
 
+    def started(plan: nonholo.Plan, factor: float) -> LandingController:
+        ctrl = LandingController(plan)
+        started.before = ctrl.inner.plan
+        seen.clear()
+        scale[0] = factor
+        ctrl.command(0.0, np.array([0.0, 0.05]), np.zeros(2))
+        assert ctrl.replans[-1].kind == "start" and ctrl.replans[-1].used
+        return ctrl
+
     monkeypatch.setattr(planner, "replan", jumpy)
+    cfg = Landing()
+    assert cfg.near_factor < 1.2 < cfg.robust_factor
     plan = nonholo.plan(arm, [0, 0], (1.46, -0.93), scene=None)
-    ctrl = LandingController(plan)
-    seen.clear()
-    ctrl.command(0.0, np.array([0.0, 0.05]), np.zeros(2))
+    ctrl = started(plan, 100.0)
     assert seen[0] and not any(seen[1:]) and len(seen) == 3  # near, then nominal and robust
     assert "near a seed" not in ctrl.inner.plan.search.method
+    started(plan, 1.2)
+    assert seen == [True]  # the cycloid: within robust_factor, kept
     opt = nonholo.plan(arm, [0, 0], (1.46, -0.93), optimize_profiles=True, scene=None)
-    ctrl = LandingController(opt)
-    seen.clear()
-    ctrl.command(0.0, np.array([0.0, 0.05]), np.zeros(2))
-    assert seen == [False, False] and ctrl.replans[-1].used
+    ctrl = started(opt, 1.0)
+    assert seen == [True] and "near a seed" in ctrl.inner.plan.search.method
+    now = ctrl.inner.plan
+    assert (now.swing_a.profile, now.swing_b.profile) == (
+        started.before.swing_a.profile, started.before.swing_b.profile)
+    ctrl = started(opt, 1.2)
+    assert seen == [True, False, False]
+    assert "near a seed" not in ctrl.inner.plan.search.method

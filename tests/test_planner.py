@@ -186,16 +186,36 @@ def test_a_seed_from_rest_beyond_the_joint_limits_falls_back_on_the_whole_search
     assert "near a seed" not in p.search.method and nonholo.check.passes(p.check)
 
 
-def test_a_seed_from_rest_needs_one_active_joint_and_an_exact_plan(planar_2r):
-    """Several active joints (a Sobol search) or a polished seed: refused by name, not
-    silently searched otherwise."""
+def test_a_seed_from_rest_needs_the_fast_search(planar_2r):
+    """The grid search near a seed: refused by name, not silently searched otherwise."""
     from nonholo.planner import replan
     from nonholo.search import SearchOptions
 
-    arm3 = nonholo.load("planar_3r")
-    p3 = nonholo.plan(arm3, [0, 0, 0], [0.6, -0.4, 1.2], scene=None)
-    with pytest.raises(nonholo.InputError, match="one active joint"):
-        replan(p3, [0.0, 0.0, 0.05], near=p3)
     plan = nonholo.plan(planar_2r, [0, 0], (1.07, 0.93), scene=None)
-    with pytest.raises(nonholo.InputError, match="one active joint"):
+    with pytest.raises(nonholo.InputError, match="fast search"):
         replan(plan, [0.0, 0.05], near=plan, search_options=SearchOptions(mode="grid"))
+
+
+@pytest.mark.parametrize("off", [0.05, -0.05])
+def test_a_search_from_rest_near_a_seed_with_several_active_joints(off):
+    """planar_3r from a start ``off`` rad off on the passive joint, seeded with the plan from
+    the plan's start: a pattern search within NEAR_SPAN of the seed on every joint, exact, as
+    short as the whole Sobol search (2 %), for a fraction of its integrations; a seed beyond
+    the joints' limits falls back on the whole search."""
+    from nonholo.planner import replan
+    from nonholo.search import NEAR_SPAN
+
+    arm3 = nonholo.load("planar_3r")
+    plan = nonholo.plan(arm3, [0, 0, 0], [0.6, -0.4, 1.2], scene=None)
+    start = np.array([0.0, 0.0, 0.0])
+    start[arm3.p] = off
+    local = replan(plan, start, near=plan, sensitivity=False)
+    whole = replan(plan, start, sensitivity=False)
+    assert "near a seed" in local.search.method and "near a seed" not in whole.search.method
+    assert nonholo.check.passes(local.check) and local.start_rate == 0.0
+    assert np.abs(local.intermediate - plan.intermediate).max() <= NEAR_SPAN + 1e-12
+    assert local.durations.total <= 1.02 * whole.durations.total
+    assert local.search.evaluations < 0.5 * whole.search.evaluations
+    far = dataclasses.replace(plan, intermediate=np.array([100.0, 0.0]))
+    again = replan(plan, start, near=far, sensitivity=False)
+    assert "near a seed" not in again.search.method and nonholo.check.passes(again.check)

@@ -3,6 +3,8 @@ models, and its search near a seed posture from rest (a closed loop's measured s
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -61,3 +63,36 @@ def test_a_robust_search_near_an_optimised_seed_keeps_its_profiles(planar_2r):
     assert (local.swing_a.profile, local.swing_b.profile) == (seed.swing_a.profile,
                                                               seed.swing_b.profile)
     assert nonholo.check.passes(local.check)
+
+
+def test_a_robust_search_near_a_seed_with_several_active_joints():
+    """planar_3r from a start 0.05 rad off on the passive joint, seeded with the robust plan
+    from the plan's start: the worst time's pattern search within NEAR_SPAN of the seed; its
+    reported worst time is the models' own (integrated in full on each) and no longer than
+    the whole robust search's (2 %); exact."""
+    from nonholo.robust import worst_case
+    from nonholo.search import Found
+
+    arm3 = nonholo.load("planar_3r")
+    u, opt = Uncertainty(), SearchOptions(min_free=0.1)
+    plan = nonholo.plan(arm3, [0, 0, 0], [0.6, -0.4, 1.2], scene=None)
+    seed = replan(plan, plan.start, uncertainty=u, search_options=opt, sensitivity=False)
+    start = np.zeros(3)
+    start[arm3.p] = 0.05
+    local = replan(seed, start, uncertainty=u, search_options=opt, near=seed,
+                   sensitivity=False)
+    whole = replan(plan, start, uncertainty=u, search_options=opt, sensitivity=False)
+    assert "near a seed" in local.search.method and "robust over 3" in local.search.method
+    assert nonholo.check.passes(local.check)
+    assert np.abs(local.intermediate - seed.intermediate).max() <= NEAR_SPAN + 1e-12
+    assert local.search.worst_total <= 1.02 * whole.search.worst_total
+    # Each model's time at the plan's posture and κ_A, integrated again here.
+    from nonholo.planner import _request
+
+    problem = _request(seed, start, None, None, opt, local.constraints)
+    e = problem.ends(local.intermediate[None])
+    conn = problem.connect(e)
+    found = Found(local.intermediate, dataclasses.replace(conn, kappa_a=np.array(
+        [local.kappa_a])), e.path_a, e.path_b, problem.profiles, local.search,
+        local.intermediate[None])
+    assert worst_case(problem, found, u) == pytest.approx(local.search.worst_total, rel=1e-6)

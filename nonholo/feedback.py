@@ -442,15 +442,16 @@ class Landing:
             joint turning faster than ``rate_tolerance``, is re-planned from the measured
             state before the motion begins (from rest, searched first near the plan's
             posture with its profiles: ``replan(..., near=)``; over everything where the
-            time found there is more than ``robust_factor`` × the plan's, or with optimised
-            profiles ``near_factor`` ×).
-        near_factor: From a measured start, a plan near the plan's posture that keeps its
-            optimised profiles (one active joint) is taken while its (worst) time is at
-            most this multiple of the plan's; beyond, the whole search optimises the
-            profiles for the measured start. (The profiles' optimum moves with the start:
-            from starts 0.05 rad off over the Fig. 4 grid, near the robust plan with its
-            profiles kept was more than 1 % longer than the whole search in 27 of 112
-            cases, against 4 of 112 with the cycloid.)
+            time found there is more than ``robust_factor`` × the plan's, or for a robust
+            plan with optimised profiles and one active joint ``near_factor`` ×).
+        near_factor: From a measured start, a robust plan near the plan's posture that keeps
+            its optimised profiles (one active joint) is taken while its worst time is at
+            most this multiple of the plan's; beyond, the whole robust search ranks the
+            family's profiles again for the measured start. (The profiles' optimum moves
+            with the start: from starts 0.05 rad off over the Fig. 4 grid, near the robust
+            plan with its profiles kept was more than 1 % longer than the whole search in
+            27 of 112 cases, against 4 of 112 with the cycloid. The factor compares with
+            the plan's time, not the whole search's, which is not known.)
         latency: A re-plan's result is used this long after the state it starts from was
             measured (s): the arm holds meanwhile, and a plan from the turning passive joint
             starts from the angle predicted then. A re-plan whose computation takes longer
@@ -616,8 +617,8 @@ class Replan:
             from (with a ``Landing.resolution``, from fits of the samples up to then).
         kind: ``"before"`` (when the controller is made, before the motion: the plan
             for the ``Landing.uncertainty``, from the plan's start at rest), ``"start"``
-            (from the measured start, off the plan's: at rest with one active joint, searched
-            first near the plan made before), ``"identified"`` (the identification
+            (from the measured start, off the plan's: at rest, searched first near the plan
+            made before; turning: the turning search), ``"identified"`` (the identification
             at the end of a swing and Swing B re-integrated on the identified model: the wait
             for θ_pB), ``"swing c ahead"`` (a plan from the turning passive joint, made
             during the swing before it from its predicted end state), ``"swing c re-timed"``
@@ -826,13 +827,13 @@ class LandingController:
                                      uncertainty=cfg.uncertainty if robust else None)
             worst = (lambda q: q.search.worst_total) if robust else (
                 lambda q: q.durations.total)
-            kept = r.a.size == 1 and not all(isinstance(sw.profile, Cycloid)
-                                             for sw in (p.swing_a, p.swing_b))
+            kept = (robust and r.a.size == 1 and not all(isinstance(sw.profile, Cycloid)
+                                                         for sw in (p.swing_a, p.swing_b)))
             factor = cfg.near_factor if kept else cfg.robust_factor
             if new is None or not worst(new) <= factor * worst(p):
                 # The time jumped there (a passage missed, an edge passed; the optimum may lie
-                # outside the window, or optimised profiles be better otherwise): the whole
-                # search.
+                # outside the window, or other profiles be better there: the robust search
+                # ranks the family's again): the whole search.
                 again, more = (self._robust(theta) if cfg.uncertainty is not None
                                else self._replan(theta, 0.0))
                 new, wall = again, wall + more

@@ -369,6 +369,10 @@ def replan(plan: Plan, start: Any, *, start_rate: float = 0.0,
     if near is not None and not isinstance(near, Plan):
         raise InputError(f"near must be a nonholo.Plan (its intermediate posture and Swing A "
                          f"factor seed the search), got {type(near).__name__}")
+    if near is not None and np.shape(near.intermediate) != (problem.robot.a.size,):
+        raise InputError(f"near's intermediate posture has shape "
+                         f"{np.shape(near.intermediate)}, the arm {problem.robot.a.size} "
+                         "active joints: give a plan of the same arm")
     if near is not None and not start_rate and (options.mode != "fast"
                                                 or near.kind != "exact"):
         raise InputError("near seeds a search from rest with the fast search and an exact "

@@ -165,10 +165,10 @@ def robust_search(problem: Problem, options: SearchOptions, uncertainty: Uncerta
         def worst(x: np.ndarray) -> np.ndarray:
             return _worst(problem, [_tuple(p.ends(x, coarse=True)) for p in problems]).worst
 
-        cands, how = near_refined(problem, near, options.seed, worst)
+        cands, ranked, how = near_refined(problem, near, options.seed, worst)
         method = f"robust over {len(problems)} models: {how}"
-        f = _finalists(problem, problems, cands, chosen, method, len(cands), len(cands),
-                       float(worst(cands[-1:])[0]))
+        f = _finalists(problem, problems, cands, chosen, method, len(cands),
+                       int(np.isfinite(ranked)), ranked)
         if f is None:
             raise NoPlanError(f"no posture near the seed ({method}) can be joined to the goal "
                               f"on every model of the uncertainty {uncertainty}")

@@ -186,8 +186,9 @@ def _sobol_candidates(problem: Problem, count: int, span: float, seed: int) -> n
 
 #: The cheap one-joint search (:func:`_search_1d`): node spacing (rad) and grid density.
 _NODE_STEP = np.pi / 36.0
-#: A search near a seed posture (one active joint, from rest): the window's half-width (rad),
-#: its nodes' spacing (rad), and the local minima whose neighbours are integrated in full.
+#: A search near a seed posture from rest: the window's half-width (rad; on every joint), and
+#: (one active joint) its nodes' spacing (rad) and the local minima whose neighbours are
+#: integrated in full.
 NEAR_SPAN = 0.1
 NEAR_NODE_STEP = _NODE_STEP / 4.0
 NEAR_MINIMA = 1
@@ -317,38 +318,39 @@ def near_box(problem: Problem, near: np.ndarray) -> tuple[np.ndarray, np.ndarray
 
 def near_refined(problem: Problem, near: np.ndarray, seed: int,
                  objective: Callable[[np.ndarray], np.ndarray] | None = None
-                 ) -> tuple[np.ndarray, str]:
+                 ) -> tuple[np.ndarray, float, str]:
     """Several active joints: the pattern search (:func:`_refine_nd`) from the seed posture
     ``near`` (n-1,) rad within :func:`near_box`, on ``objective`` (default the ranking's
-    total time). Returns the candidates to integrate in full, (2, n-1) rad (the refined
-    posture and the seed within the box), and the method's description."""
+    total time). Returns the candidates to integrate in full, (k, n-1) rad (the refined
+    posture, then the seed within the box where the search moved), the refined posture's
+    objective (s, at the ranking's accuracy) and the method's description."""
     lo, hi = near_box(problem, near)
     c = np.clip(np.asarray(near, dtype=float).reshape(1, -1), lo, hi)
     f = objective if objective is not None else (
         lambda x: problem.total(x, coarse=True))
-    best, _ = _refine_nd(problem, c, f(c), NEAR_ND_STEP, iterations=NEAR_ND_ROUNDS,
-                         min_step=NEAR_ND_MIN_STEP, seed=seed, scales=(1.0,),
-                         random_dirs=NEAR_ND_RANDOM, objective=f, bounds=(lo, hi))
-    return (np.stack([best, c[0]]),
-            f"pattern search near a seed posture (within ±{NEAR_SPAN:.4g} rad)")
+    best, value = _refine_nd(problem, c, f(c), NEAR_ND_STEP, iterations=NEAR_ND_ROUNDS,
+                             min_step=NEAR_ND_MIN_STEP, seed=seed, scales=(1.0,),
+                             random_dirs=NEAR_ND_RANDOM, objective=f, bounds=(lo, hi))
+    cands = best[None] if np.array_equal(best, c[0]) else np.stack([best, c[0]])
+    return cands, value, f"pattern search near a seed posture (within ±{NEAR_SPAN:.4g} rad)"
 
 
 def _search_near_several(problem: Problem, options: SearchOptions, near: np.ndarray
                          ) -> Found:
     """The fast search of several active joints near a seed posture (:func:`near_refined`),
-    its two candidates integrated in full.
+    its candidates integrated in full.
 
     Raises:
-        NoPlanError: neither can be joined to the goal.
+        NoPlanError: none can be joined to the goal.
     """
-    fin, method = near_refined(problem, near, options.seed)
+    fin, ranked, method = near_refined(problem, near, options.seed)
     e = problem.ends(fin, table=True)
     conn = problem.connect(e)
     j = int(np.argmin(conn.total))
     if not np.isfinite(conn.total[j]):
         raise NoPlanError("no posture near the seed can be joined to the goal")
     report = SearchReport(method=method, candidates=len(fin), feasible=int(
-        np.isfinite(conn.total).sum()), best_grid_total=float(conn.total[-1]),
+        np.isfinite(conn.total).sum()), best_grid_total=ranked,
         refined_total=float(conn.total[j]), evaluations=problem.evaluations)
     return Found(fin[j], take(conn, j), e.path_a.rows(slice(j, j + 1)),
                  e.path_b.rows(slice(j, j + 1)), problem.profiles, report, fin[np.argsort(
@@ -829,7 +831,7 @@ def search(problem: Problem, options: SearchOptions, family: type | None = None,
         if problem.robot.a.size != 1:
             if family is not None:
                 raise InputError("a search near a seed posture with several active joints "
-                                 "keeps the profiles: drop optimize_profiles")
+                                 "keeps the profiles: give no profile family")
             return _search_near_several(problem, options, near)
         found = _search_one_joint(problem, options, family, alternatives, near)
         if found is None:

@@ -14,6 +14,7 @@ from nonholo.cli import main
 from nonholo.constants import TWO_PI
 from nonholo.estimate import window
 from nonholo.feedback import REPLAN_KINDS, Landing, LandingController
+from nonholo.profiles import Cycloid
 from nonholo.simulate import simulate
 
 TOL = 5e-3  # rad and rad/s: the bar of a landing
@@ -201,6 +202,8 @@ def test_landing_settings_and_start_phase_are_checked(arm):
         Landing(uncertainty=0.1)
     with pytest.raises(nonholo.InputError, match="limit_margin"):
         Landing(limit_margin=1.0)
+    with pytest.raises(nonholo.InputError, match="near_factor"):
+        Landing(near_factor=float("nan"))
     with pytest.raises(nonholo.InputError, match="start_phase"):
         simulate(plan, start_phase="b")
     with pytest.raises(nonholo.InputError, match="unknown controller"):
@@ -441,7 +444,7 @@ def test_a_jump_near_the_plan_made_before_or_optimised_profiles_take_the_whole_s
 
     import nonholo.planner as planner
 
-    replan, seen, scale = planner.replan, [], [100.0]
+    replan, seen, scale, before = planner.replan, [], [100.0], []
 
     def jumpy(plan, start, **kw):  # noqa: ANN001, ANN202
         out = replan(plan, start, **kw)
@@ -453,7 +456,7 @@ def test_a_jump_near_the_plan_made_before_or_optimised_profiles_take_the_whole_s
 
     def started(plan: nonholo.Plan, factor: float) -> LandingController:
         ctrl = LandingController(plan)
-        started.before = ctrl.inner.plan
+        before[:] = [ctrl.inner.plan]
         seen.clear()
         scale[0] = factor
         ctrl.command(0.0, np.array([0.0, 0.05]), np.zeros(2))
@@ -471,10 +474,13 @@ def test_a_jump_near_the_plan_made_before_or_optimised_profiles_take_the_whole_s
     assert seen == [True]  # the cycloid: within robust_factor, kept
     opt = nonholo.plan(arm, [0, 0], (1.46, -0.93), optimize_profiles=True, scene=None)
     ctrl = started(opt, 1.0)
+    assert np.isfinite(before[0].search.worst_total)  # robust, its profiles optimised
+    assert not all(isinstance(sw.profile, Cycloid) for sw in (before[0].swing_a,
+                                                               before[0].swing_b))
     assert seen == [True] and "near a seed" in ctrl.inner.plan.search.method
     now = ctrl.inner.plan
     assert (now.swing_a.profile, now.swing_b.profile) == (
-        started.before.swing_a.profile, started.before.swing_b.profile)
+        before[0].swing_a.profile, before[0].swing_b.profile)
     ctrl = started(opt, 1.2)
     assert seen == [True, False, False]
     assert "near a seed" not in ctrl.inner.plan.search.method

@@ -186,14 +186,25 @@ def test_a_seed_from_rest_beyond_the_joint_limits_falls_back_on_the_whole_search
     assert "near a seed" not in p.search.method and nonholo.check.passes(p.check)
 
 
-def test_a_seed_from_rest_needs_the_fast_search(planar_2r):
-    """The grid search near a seed: refused by name, not silently searched otherwise."""
+def test_a_seed_from_rest_needs_the_fast_search_and_an_exact_plan(planar_2r):
+    """The grid search near a seed, or a seed that is not an exact plan (a polished one's
+    posture is no search's optimum): refused by name, not silently searched otherwise."""
+    import copy
+
     from nonholo.planner import replan
     from nonholo.search import SearchOptions
 
     plan = nonholo.plan(planar_2r, [0, 0], (1.07, 0.93), scene=None)
     with pytest.raises(nonholo.InputError, match="fast search"):
         replan(plan, [0.0, 0.05], near=plan, search_options=SearchOptions(mode="grid"))
+
+    class Polished(type(plan)):  # a polished plan's kind, without CasADi
+        kind = "polished"
+
+    seed = copy.copy(plan)
+    object.__setattr__(seed, "__class__", Polished)  # a frozen dataclass
+    with pytest.raises(nonholo.InputError, match="exact plan"):
+        replan(plan, [0.0, 0.05], near=seed)
 
 
 @pytest.mark.parametrize("off", [0.05, -0.05])
@@ -216,6 +227,27 @@ def test_a_search_from_rest_near_a_seed_with_several_active_joints(off):
     assert np.abs(local.intermediate - plan.intermediate).max() <= NEAR_SPAN + 1e-12
     assert local.durations.total <= 1.02 * whole.durations.total
     assert local.search.evaluations < 0.5 * whole.search.evaluations
-    far = dataclasses.replace(plan, intermediate=np.array([100.0, 0.0]))
-    again = replan(plan, start, near=far, sensitivity=False)
+
+
+
+def test_a_seed_from_rest_with_several_active_joints_beyond_the_limits_or_of_another_arm(
+        planar_2r, monkeypatch):
+    """A seed beyond the joints' limits: the whole search; a seed of another arm: refused by
+    name."""
+    from nonholo.planner import replan
+    from nonholo.search import near_box
+
+    arm3 = nonholo.load("planar_3r")
+    plan = nonholo.plan(arm3, [0, 0, 0], [0.6, -0.4, 1.2], scene=None)
+    monkeypatch.setattr(arm3, "lower", np.full(3, -3.0))
+    monkeypatch.setattr(arm3, "upper", np.full(3, 3.0))
+    far = dataclasses.replace(plan, intermediate=np.array([3.5, 0.0]))
+    problem = nonholo.planner._request(plan, plan.start, None, None,
+                                       nonholo.SearchOptions(), None)
+    with pytest.raises(nonholo.NoPlanError, match="beyond the joints' limits"):
+        near_box(problem, far.intermediate)
+    again = replan(plan, [0.0, 0.0, 0.05], near=far, sensitivity=False)
     assert "near a seed" not in again.search.method and nonholo.check.passes(again.check)
+    other = nonholo.plan(planar_2r, [0, 0], (1.07, 0.93), scene=None)
+    with pytest.raises(nonholo.InputError, match="same arm"):
+        replan(plan, [0.0, 0.0, 0.05], near=other)

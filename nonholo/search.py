@@ -277,31 +277,10 @@ def posture_range(problem: Problem, span: float) -> tuple[float, float]:
     return max(-span, r.lower[r.a][0] - x0), min(span, r.upper[r.a][0] - x0)
 
 
-def near_window(problem: Problem, near: np.ndarray) -> tuple[float, float]:
-    """The postures a search near the seed posture ``near`` (1,) rad looks at: within
-    :data:`NEAR_SPAN` of it and the joint's limits, as offsets from the start (rad).
-
-    Raises:
-        NoPlanError: the seed lies beyond the joint's limits.
-    """
-    r = problem.robot
-    x0, c = float(problem.start_a[0]), float(np.asarray(near, dtype=float).reshape(-1)[0])
-    lo, hi = max(c - NEAR_SPAN, r.lower[r.a][0]), min(c + NEAR_SPAN, r.upper[r.a][0])
-    if not hi > lo:
-        raise NoPlanError(f"the seed posture {c:.4g} rad lies beyond the joint's limits")
-    return lo - x0, hi - x0
-
-
-#: A search near a seed posture with several active joints: the pattern search's first step,
-#: its smallest one (rad), its most rounds, and its random directions per round (besides ±
-#: each joint's, at one length).
-NEAR_ND_STEP, NEAR_ND_MIN_STEP, NEAR_ND_ROUNDS, NEAR_ND_RANDOM = NEAR_SPAN / 2.0, 2e-3, 12, 2
-
-
 def near_box(problem: Problem, near: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Several active joints: the postures a search near the seed posture ``near`` (n-1,) rad
-    looks at, within :data:`NEAR_SPAN` of it on every joint and within the joints' limits
-    (lower, upper), rad.
+    """The postures a search near the seed posture ``near`` (n-1,) rad looks at: within
+    :data:`NEAR_SPAN` of it on every active joint and within the joints' limits (lower,
+    upper), rad.
 
     Raises:
         NoPlanError: the seed lies beyond the joints' limits.
@@ -314,6 +293,23 @@ def near_box(problem: Problem, near: np.ndarray) -> tuple[np.ndarray, np.ndarray
         raise NoPlanError(f"the seed posture {np.round(c, 4).tolist()} rad lies beyond the "
                           "joints' limits")
     return lo, hi
+
+
+def near_window(problem: Problem, near: np.ndarray) -> tuple[float, float]:
+    """One active joint: :func:`near_box` as offsets from the start (rad).
+
+    Raises:
+        NoPlanError: the seed lies beyond the joint's limits.
+    """
+    lo, hi = near_box(problem, near)
+    x0 = float(problem.start_a[0])
+    return float(lo[0]) - x0, float(hi[0]) - x0
+
+
+#: A search near a seed posture with several active joints: the pattern search's first step,
+#: its smallest one (rad), its most rounds, and its random directions per round (besides ±
+#: each joint's, at one length).
+NEAR_ND_STEP, NEAR_ND_MIN_STEP, NEAR_ND_ROUNDS, NEAR_ND_RANDOM = NEAR_SPAN / 2.0, 2e-3, 12, 2
 
 
 def near_refined(problem: Problem, near: np.ndarray, seed: int,

@@ -442,16 +442,20 @@ class Landing:
             joint turning faster than ``rate_tolerance``, is re-planned from the measured
             state before the motion begins (from rest, searched first near the plan's
             posture with its profiles: ``replan(..., near=)``; over everything where the
-            time found there is more than ``robust_factor`` × the plan's, or for a robust
-            plan with optimised profiles and one active joint ``near_factor`` ×).
+            time found there is more than ``robust_factor`` × the plan's; for a robust
+            plan with optimised profiles and one active joint, see ``near_factor``).
         near_factor: From a measured start, a robust plan near the plan's posture that keeps
             its optimised profiles (one active joint) is taken while its worst time is at
-            most this multiple of the plan's; beyond, the whole robust search ranks the
-            family's profiles again for the measured start. (The profiles' optimum moves
-            with the start: from starts 0.05 rad off over the Fig. 4 grid, near the robust
-            plan with its profiles kept was more than 1 % longer than the whole search in
-            27 of 112 cases, against 4 of 112 with the cycloid. The factor compares with
-            the plan's time, not the whole search's, which is not known.)
+            most this multiple of the plan's; beyond, the family's profiles are ranked
+            again near the plan's posture (``replan(..., near=, reprofile=True)``), and
+            only where that is more than ``robust_factor`` × the plan's does the whole
+            robust search run. (The profiles' optimum moves with the start: from starts
+            0.05 rad off over the Fig. 4 grid, near the robust plan with its profiles kept
+            was more than 1 % longer than the whole search in 27 of 112 cases, against 4 of
+            112 with the cycloid; the profiles ranked again near it came within 1 % of the
+            whole search in 14 of the 20 cases beyond 1.05 ×, in a sixth of its time. The
+            factor compares with the plan's time, not the whole search's, which is not
+            known.)
         latency: A re-plan's result is used this long after the state it starts from was
             measured (s): the arm holds meanwhile, and a plan from the turning passive joint
             starts from the angle predicted then. A re-plan whose computation takes longer
@@ -754,14 +758,14 @@ class LandingController:
 
     def _replan(self, theta: np.ndarray, rate: float, active: np.ndarray | None = None,
                 goal: np.ndarray | None = None, uncertainty: Uncertainty | None = None,
-                latency: float | None = None, near: Plan | None = None
-                ) -> tuple[Plan | None, float]:
+                latency: float | None = None, near: Plan | None = None,
+                reprofile: bool = False) -> tuple[Plan | None, float]:
         """A plan of the current request on the current model from the measured ``theta``
         with the active joints at ``active`` (default as measured) and the passive joint
         turning at ``rate``, from the angle it will have when the plan starts (``latency``
         later, default the setting's), searched first near the plan ``near`` (one from a
-        nearby state, see :func:`~nonholo.planner.replan`); (None, wall) when there is
-        none."""
+        nearby state, see :func:`~nonholo.planner.replan`; ``reprofile`` as there);
+        (None, wall) when there is none."""
         import time
 
         from .planner import replan
@@ -776,7 +780,7 @@ class LandingController:
                          search_options=self._options(), uncertainty=uncertainty,
                          constraints=self.plan.constraints.tightened(
                              self.settings.limit_margin, self.robot),
-                         near=near, sensitivity=False)
+                         near=near, sensitivity=False, reprofile=reprofile)
         except (NoPlanError, InputError):
             new = None
         return new, time.perf_counter() - began
@@ -830,6 +834,13 @@ class LandingController:
             kept = (robust and r.a.size == 1 and not all(isinstance(sw.profile, Cycloid)
                                                          for sw in (p.swing_a, p.swing_b)))
             factor = cfg.near_factor if kept else cfg.robust_factor
+            if kept and (new is None or not worst(new) <= factor * worst(p)):
+                # Other profiles may be better there: the family's ranked again near it.
+                again, more = self._replan(theta, 0.0, near=p, uncertainty=cfg.uncertainty,
+                                           reprofile=True)
+                if again is not None and (new is None or worst(again) < worst(new)):
+                    new = again
+                wall, factor = wall + more, cfg.robust_factor
             if new is None or not worst(new) <= factor * worst(p):
                 # The time jumped there (a passage missed, an edge passed; the optimum may lie
                 # outside the window, or other profiles be better there: the robust search

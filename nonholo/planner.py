@@ -347,7 +347,7 @@ def replan(plan: Plan, start: Any, *, start_rate: float = 0.0,
            search_options: SearchOptions | None = None, verify: bool = True,
            replay_rate: float = 1000.0, uncertainty: Uncertainty | None = None,
            constraints: ConstraintSet | None = None, near: Plan | None = None,
-           sensitivity: bool = True) -> Plan:
+           sensitivity: bool = True, reprofile: bool = False) -> Plan:
     """The same request as ``plan`` (its constraints, profiles and integrator) from another
     start, possibly with the passive joint turning (``start_rate``, rad/s), on another model
     of the arm (``robot``, e.g. an identified one; default the plan's) or to another goal.
@@ -362,7 +362,11 @@ def replan(plan: Plan, start: Any, *, start_rate: float = 0.0,
     several: a pattern search from it, :func:`~nonholo.search.near_refined`), with ``plan``'s
     profiles (those of optimised ones are not searched again there). ``sensitivity``:
     False checks exactness alone (see :func:`~nonholo.check.verify`), for a plan run closed
-    loop."""
+    loop. ``reprofile``: with ``near`` and one active joint, the profile family of ``plan``'s
+    swings (bang-bang or trapezoid, the cycloid among them) is ranked again within the window
+    too, as :func:`plan` with ``optimize_profiles`` ranks it over the whole range: several
+    times the window's cost, a fraction of the whole search's (the robust whole search ranks
+    the family's grid in any case)."""
     options = search_options if search_options is not None else SearchOptions()
     problem = _request(plan, start, robot, goal, options, constraints)
     cons = problem.constraints
@@ -378,17 +382,24 @@ def replan(plan: Plan, start: Any, *, start_rate: float = 0.0,
         raise InputError("near seeds a search from rest with the fast search and an exact "
                          "plan's posture, or one from a turning start (give a start_rate); "
                          "leave it out")
+    if reprofile and (near is None or start_rate or problem.robot.a.size != 1):
+        raise InputError("reprofile ranks the profiles again near a seed from rest with one "
+                         "active joint: give near= and no start_rate, or leave it out")
     if start_rate:
         return plan_turning(problem, options, start_rate, verify, replay_rate, near,
                             sensitivity)
-    family = type(plan.swing_a.profile)
+    family = next((type(sw.profile) for sw in (plan.swing_a, plan.swing_b)
+                   if not isinstance(sw.profile, Cycloid)), Cycloid)
     variants = None if family is Cycloid else [problem.profiles, *_variants(family)]
 
     def planned(seed: np.ndarray | None) -> Plan:
+        again = seed is None or reprofile
         with _collisions_named(cons):
             found = (robust_search(problem, options, uncertainty,
-                                   variants if seed is None else None, near=seed)
-                     if uncertainty is not None else search(problem, options, near=seed))
+                                   variants if again else None, near=seed)
+                     if uncertainty is not None else search(
+                         problem, options, family if reprofile and variants else None,
+                         near=seed))
         result = _built(problem, found)
         return verified(result, problem, found, replay_rate, sensitivity) if verify else result
 

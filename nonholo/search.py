@@ -666,6 +666,10 @@ def _search_one_joint(problem: Problem, options: SearchOptions, family: type | N
         # worse than the paper's profile.
         tries = [_search_1d(problem, span, step, node, _DENSITY, minima=few or 2,
                             variants=[(CYCLOID, CYCLOID)], sides=sides, window=window)]
+        if window is not None and problem.profiles != (CYCLOID, CYCLOID):
+            # Near a seed: its own profiles compete too (never worse than keeping them).
+            tries.append(_search_1d(problem, span, step, node, _DENSITY, minima=few,
+                                    sides=sides, window=window))
         grid = _family_grid(family)
         tries.append(_search_1d(problem, span, step, node, _DENSITY // 4, minima=few or 4,
                                 variants=list(zip(grid, grid)), sides=sides, window=window))
@@ -689,7 +693,8 @@ def _search_one_joint(problem: Problem, options: SearchOptions, family: type | N
              f"{x0 + window[0]:.4g} to {x0 + window[1]:.4g} rad (near a seed)")
     method = (f"grid {where} at {step:.4g} rad: RK4 "
               f"{options.steps_for(1)} at {node:.4g} rad, splined to "
-              f"{found.assessed} postures, {found.conn.total.size} finalists integrated in full")
+              f"{found.assessed} postures, {found.conn.total.size} finalists integrated in full"
+              + (f", the {family.__name__} family's profiles ranked" if family else ""))
     report = SearchReport(method=method, candidates=found.assessed, feasible=found.feasible,
                           best_grid_total=found.grid_total, refined_total=float(conn.total[0]),
                           evaluations=problem.evaluations)

@@ -438,8 +438,9 @@ def test_a_jump_near_the_plan_made_before_or_optimised_profiles_take_the_whole_s
         arm, monkeypatch):
     """Where the window's worst time is more than robust_factor × the plan's (a passage missed
     on a model: the optimum may lie elsewhere), the whole search decides. With optimised
-    profiles (kept near the plan), more than near_factor × already: the whole search then
-    optimises them for the measured start."""
+    profiles (kept near the plan), more than near_factor × already: the family's profiles
+    are ranked again near the plan, and the whole search runs only where that is more than
+    robust_factor × the plan's."""
     import dataclasses
 
     import nonholo.planner as planner
@@ -448,7 +449,7 @@ def test_a_jump_near_the_plan_made_before_or_optimised_profiles_take_the_whole_s
 
     def jumpy(plan, start, **kw):  # noqa: ANN001, ANN202
         out = replan(plan, start, **kw)
-        seen.append(kw.get("near") is not None)
+        seen.append("reprofile" if kw.get("reprofile") else kw.get("near") is not None)
         if kw.get("near") is not None:
             return dataclasses.replace(out, search=dataclasses.replace(
                 out.search, worst_total=scale[0] * out.search.worst_total))
@@ -482,5 +483,9 @@ def test_a_jump_near_the_plan_made_before_or_optimised_profiles_take_the_whole_s
     assert (now.swing_a.profile, now.swing_b.profile) == (
         before[0].swing_a.profile, before[0].swing_b.profile)
     ctrl = started(opt, 1.2)
-    assert seen == [True, False, False]
+    assert seen == [True, "reprofile"]  # within robust_factor after the profiles' ranking
+    assert "near a seed" in ctrl.inner.plan.search.method
+    assert "profile pairings" in ctrl.inner.plan.search.method
+    ctrl = started(opt, 100.0)
+    assert seen == [True, "reprofile", False, False]
     assert "near a seed" not in ctrl.inner.plan.search.method

@@ -164,6 +164,30 @@ def test_a_search_from_rest_near_a_seed_finds_the_windows_optimum(planar_2r, goa
     assert local.search.evaluations < 0.5 * whole.search.evaluations
 
 
+def test_reprofile_ranks_the_family_again_near_a_seed_and_is_refused_elsewhere(planar_2r):
+    """Nominal, near a seed with optimised profiles: the family's profiles ranked again in
+    the window are never worse than the seed's kept (its own compete), the plan is exact;
+    reprofile without a seed, from a turning start or with several active joints is
+    refused by name."""
+    from nonholo.planner import replan
+
+    plan = nonholo.plan(planar_2r, [0, 0], (1.46, 0.93), optimize_profiles=True, scene=None)
+    start = [0.0, 0.05]
+    kept = replan(plan, start, near=plan, sensitivity=False)
+    again = replan(plan, start, near=plan, sensitivity=False, reprofile=True)
+    assert "near a seed" in again.search.method and "family's profiles" in again.search.method
+    assert again.durations.total <= kept.durations.total + 1e-9
+    assert nonholo.check.passes(again.check)
+    with pytest.raises(nonholo.InputError, match="reprofile"):
+        replan(plan, start, reprofile=True)
+    with pytest.raises(nonholo.InputError, match="reprofile"):
+        replan(plan, start, near=plan, start_rate=0.5, reprofile=True)
+    arm3 = nonholo.load("planar_3r")
+    p3 = nonholo.plan(arm3, [0, 0, 0], [0.6, -0.4, 1.2], scene=None)
+    with pytest.raises(nonholo.InputError, match="reprofile"):
+        replan(p3, p3.start, near=p3, reprofile=True)
+
+
 def test_a_search_from_rest_near_a_seed_lands_in_an_independent_replay(planar_2r):
     from nonholo.planner import replan
     from nonholo.replay import simulate_open_loop

@@ -65,6 +65,29 @@ def test_a_robust_search_near_an_optimised_seed_keeps_its_profiles(planar_2r):
     assert nonholo.check.passes(local.check)
 
 
+@pytest.mark.parametrize("off", [0.05, -0.05])
+def test_a_robust_search_near_an_optimised_seed_can_rank_its_profiles_again(planar_2r, off):
+    """reprofile=True: near the seed, the family's profile pairs are ranked again. From a
+    start 0.05 rad off (goal (1.46, 0.93): the profiles kept are 17-30 % longer in worst time
+    there), the worst time is the whole robust search's (0.2 %), for under a quarter of its
+    integrations, and never worse than keeping the profiles; the plan is exact."""
+    u, opt = Uncertainty(), SearchOptions(min_free=0.1)
+    plan = nonholo.plan(planar_2r, [0, 0], (1.46, 0.93), optimize_profiles=True, scene=None)
+    seed = replan(plan, plan.start, uncertainty=u, search_options=opt, sensitivity=False)
+    start = [0.0, off]
+    kept = replan(seed, start, uncertainty=u, search_options=opt, near=seed,
+                  sensitivity=False)
+    again = replan(seed, start, uncertainty=u, search_options=opt, near=seed,
+                   sensitivity=False, reprofile=True)
+    whole = replan(seed, start, uncertainty=u, search_options=opt, sensitivity=False)
+    assert "near a seed" in again.search.method and "profile pairings" in again.search.method
+    assert nonholo.check.passes(again.check)
+    assert kept.search.worst_total > 1.1 * whole.search.worst_total  # the case is a real one
+    assert again.search.worst_total <= 1.002 * whole.search.worst_total
+    assert again.search.worst_total <= 1.002 * kept.search.worst_total
+    assert again.search.evaluations < 0.25 * whole.search.evaluations
+
+
 def test_a_robust_search_near_a_seed_with_several_active_joints():
     """planar_3r from a start 0.05 rad off on the passive joint, seeded with the robust plan
     from the plan's start: the worst time's pattern search within NEAR_SPAN of the seed; its

@@ -793,12 +793,17 @@ class LandingController:
 
     # ---------------------------------------------------------------- decisions
 
-    def _robust(self, theta: np.ndarray) -> tuple[Plan | None, float]:
+    def _robust(self, theta: np.ndarray, known: tuple[Plan | None, bool] | None = None
+                ) -> tuple[Plan | None, float]:
         """From ``theta`` at rest: the plan for the uncertainty, unless its worst case costs
         more than ``robust_factor`` × the nominal plan's time (then the nominal one, and
-        Swing C if the arm misses); (None, wall) when there is neither."""
-        new, wall = self._replan(theta, 0.0)
-        safe, more = self._replan(theta, 0.0, uncertainty=self.settings.uncertainty)
+        Swing C if the arm misses); (None, wall) when there is neither. ``known``: one of the
+        two whole searches made already (its plan or None, and whether it is the robust one),
+        not made again (its wall counted where it was made)."""
+        new, wall = ((known[0], 0.0) if known is not None and not known[1]
+                     else self._replan(theta, 0.0))
+        safe, more = ((known[0], 0.0) if known is not None and known[1] else
+                      self._replan(theta, 0.0, uncertainty=self.settings.uncertainty))
         if safe is not None and (new is None or safe.search.worst_total
                                  <= self.settings.robust_factor * new.durations.total):
             new = safe
@@ -829,25 +834,33 @@ class LandingController:
             robust = cfg.uncertainty is not None and np.isfinite(p.search.worst_total)
             new, wall = self._replan(theta, 0.0, near=p,
                                      uncertainty=cfg.uncertainty if robust else None)
+            # replan fell back to the whole search (nothing passed in the window): not again.
+            whole = new is None or not new.search.near
             worst = (lambda q: q.search.worst_total) if robust else (
                 lambda q: q.durations.total)
             kept = (robust and r.a.size == 1 and not all(isinstance(sw.profile, Cycloid)
                                                          for sw in (p.swing_a, p.swing_b)))
+            kept = kept and not whole
             factor = cfg.near_factor if kept else cfg.robust_factor
-            if kept and (new is None or not worst(new) <= factor * worst(p)):
-                # Other profiles may be better there: the family's ranked again near it.
+            if kept and not worst(new) <= factor * worst(p):
+                # Other profiles may be better there: the family's ranked again near it (the
+                # kept ones among them), the better of the two taken.
                 again, more = self._replan(theta, 0.0, near=p, uncertainty=cfg.uncertainty,
                                            reprofile=True)
-                if again is not None and (new is None or worst(again) < worst(new)):
+                if again is not None and worst(again) < worst(new):
                     new = again
                 wall, factor = wall + more, cfg.robust_factor
             if new is None or not worst(new) <= factor * worst(p):
                 # The time jumped there (a passage missed, an edge passed; the optimum may lie
                 # outside the window, or other profiles be better there: the robust search
-                # ranks the family's again): the whole search.
-                again, more = (self._robust(theta) if cfg.uncertainty is not None
-                               else self._replan(theta, 0.0))
-                new, wall = again, wall + more
+                # ranks the family's again): the whole search, unless replan ran it already.
+                if cfg.uncertainty is not None:
+                    new, more = self._robust(theta, (new, robust) if whole else None)
+                elif not whole:
+                    new, more = self._replan(theta, 0.0)
+                else:
+                    more = 0.0
+                wall += more
         self.replans.append(Replan(t, "start", wall, cfg.latency + new.durations.total
                                    if new is not None else np.inf, new is not None,
                                    cfg.latency))

@@ -362,11 +362,13 @@ def replan(plan: Plan, start: Any, *, start_rate: float = 0.0,
     several: a pattern search from it, :func:`~nonholo.search.near_refined`), with ``plan``'s
     profiles (those of optimised ones are not searched again there). ``sensitivity``:
     False checks exactness alone (see :func:`~nonholo.check.verify`), for a plan run closed
-    loop. ``reprofile``: with ``near`` and one active joint, the profile family of ``plan``'s
-    swings (bang-bang or trapezoid, the cycloid among them) is ranked again within the window
-    too, as :func:`plan` with ``optimize_profiles`` ranks it over the whole range: several
-    times the window's cost, a fraction of the whole search's (the robust whole search ranks
-    the family's grid in any case)."""
+    loop. ``reprofile``: with ``near``, from rest and with one active joint, the profile family
+    of ``plan``'s swings (bang-bang or trapezoid, the cycloid among them) is ranked again
+    within the window too, as :func:`plan` with ``optimize_profiles`` ranks it over the whole
+    range: several times the window's cost, a fraction of the whole search's. Where nothing
+    passes in the window, the whole search it falls back to ranks them too (the robust whole
+    search ranks the family in any case). A plan with cycloids alone has no family: the same
+    as without ``reprofile``."""
     options = search_options if search_options is not None else SearchOptions()
     problem = _request(plan, start, robot, goal, options, constraints)
     cons = problem.constraints

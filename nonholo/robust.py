@@ -172,7 +172,7 @@ def robust_search(problem: Problem, options: SearchOptions, uncertainty: Uncerta
         if f is None:
             raise NoPlanError(f"no posture near the seed ({method}) can be joined to the goal "
                               f"on every model of the uncertainty {uncertainty}")
-        return f[1]
+        return _seeded(f[1])
     if r.a.size == 1:
         pairs = variants or [problem.profiles]
         if near is None:
@@ -230,7 +230,7 @@ def robust_search(problem: Problem, options: SearchOptions, uncertainty: Uncerta
             raise NoPlanError(
                 f"no intermediate posture ({method}) can be joined to the goal on every model "
                 f"of the uncertainty {uncertainty}: try a smaller uncertainty or another goal")
-        return best_found[1]
+        return best_found[1] if near is None else _seeded(best_found[1])
     sobol = _sobol_candidates(problem, options.candidates, options.span, options.seed)
     ranked = _worst(problem, [_tuple(p.ends(sobol, coarse=True, cache=p is problem))
                               for p in problems])
@@ -247,6 +247,11 @@ def robust_search(problem: Problem, options: SearchOptions, uncertainty: Uncerta
             f"no intermediate posture ({method}) can be joined to the goal on every model of "
             f"the uncertainty {uncertainty}: try a smaller uncertainty or another goal")
     return f[1]
+
+
+def _seeded(found: Found) -> Found:
+    """``found``, its report saying it was searched near a seed alone."""
+    return dataclasses.replace(found, report=dataclasses.replace(found.report, near=True))
 
 
 def _finalists(problem: Problem, problems: list[Problem], cands: np.ndarray,

@@ -120,6 +120,9 @@ class SearchReport:
     evaluations: int  # Eq. 8 evaluations (items), search and refinement
     #: A robust search's worst time over its models (s), NaN for the others.
     worst_total: float = float("nan")
+    #: Only a window about a seed was searched (``replan(..., near=)``); False for the whole
+    #: search, also where ``replan`` fell back to it.
+    near: bool = False
 
 
 @dataclass(frozen=True)
@@ -347,7 +350,7 @@ def _search_near_several(problem: Problem, options: SearchOptions, near: np.ndar
         raise NoPlanError("no posture near the seed can be joined to the goal")
     report = SearchReport(method=method, candidates=len(fin), feasible=int(
         np.isfinite(conn.total).sum()), best_grid_total=ranked,
-        refined_total=float(conn.total[j]), evaluations=problem.evaluations)
+        refined_total=float(conn.total[j]), evaluations=problem.evaluations, near=True)
     return Found(fin[j], take(conn, j), e.path_a.rows(slice(j, j + 1)),
                  e.path_b.rows(slice(j, j + 1)), problem.profiles, report, fin[np.argsort(
                      conn.total, kind="stable")])
@@ -662,8 +665,8 @@ def _search_one_joint(problem: Problem, options: SearchOptions, family: type | N
     node, few = (_NODE_STEP, 0) if window is None else (NEAR_NODE_STEP, NEAR_MINIMA)
     if family is not None:
         # The cycloid's own search, then every pairing of a parameter grid (the cycloid
-        # among them), then a finer grid around the best: the best of the three, so never
-        # worse than the paper's profile.
+        # among them), then a finer grid around the best (near a seed, also the seed's own
+        # profiles): the best of them, so never worse than the paper's profile.
         tries = [_search_1d(problem, span, step, node, _DENSITY, minima=few or 2,
                             variants=[(CYCLOID, CYCLOID)], sides=sides, window=window)]
         if window is not None and problem.profiles != (CYCLOID, CYCLOID):
@@ -697,7 +700,7 @@ def _search_one_joint(problem: Problem, options: SearchOptions, family: type | N
               + (f", the {family.__name__} family's profiles ranked" if family else ""))
     report = SearchReport(method=method, candidates=found.assessed, feasible=found.feasible,
                           best_grid_total=found.grid_total, refined_total=float(conn.total[0]),
-                          evaluations=problem.evaluations)
+                          evaluations=problem.evaluations, near=window is not None)
 
     def one(ends: Ends, c: Connection, j: int, profiles: tuple[Profile, Profile]) -> Found:
         return Found(ends.mid[j], take(c, j), ends.path_a.rows(slice(j, j + 1)),

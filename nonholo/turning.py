@@ -364,7 +364,7 @@ def search_turning(problem: Problem, options: SearchOptions,
     report = SearchReport(method=method, candidates=int(len(ci)), feasible=feasible,
                           best_grid_total=float(ct[order[0]]) if order.size else np.inf,
                           refined_total=float(out[0].conn.total[0]) if out else np.inf,
-                          evaluations=problem.evaluations)
+                          evaluations=problem.evaluations, near=near is not None)
     if not out:
         raise NoPlanError(
             f"the pairs the search ranked ({method}) cannot be joined when integrated "

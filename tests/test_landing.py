@@ -489,3 +489,39 @@ def test_a_jump_near_the_plan_made_before_or_optimised_profiles_take_the_whole_s
     ctrl = started(opt, 100.0)
     assert seen == [True, "reprofile", False, False]
     assert "near a seed" not in ctrl.inner.plan.search.method
+
+
+def test_where_nothing_passes_near_the_plan_its_whole_search_is_not_run_again(
+        arm, monkeypatch):
+    """replan(near=) falls back to the whole search where nothing in the window passes: the
+    controller takes that search's answer as the whole search's (no profiles ranked again in
+    the window, the robust whole search not run twice); only the nominal one is added where
+    the robust plan costs more than robust_factor × the plan's."""
+    import dataclasses
+
+    import nonholo.planner as planner
+
+    replan, seen, scale = planner.replan, [], [1.0]
+
+    def fails_near(plan, start, **kw):  # noqa: ANN001, ANN202 - the window finds nothing
+        near = kw.pop("near", None)
+        seen.append((near is not None, kw.get("uncertainty") is not None))
+        out = replan(plan, start, **kw)
+        if near is not None:
+            return dataclasses.replace(out, search=dataclasses.replace(
+                out.search, worst_total=scale[0] * out.search.worst_total))
+        return out
+
+    monkeypatch.setattr(planner, "replan", fails_near)
+    for optimise in (False, True):
+        plan = nonholo.plan(arm, [0, 0], (1.46, -0.93), optimize_profiles=optimise,
+                            scene=None)
+        for factor, calls in ((1.2, [(True, True)]), (100.0, [(True, True), (False, False)])):
+            ctrl = LandingController(plan)
+            assert np.isfinite(ctrl.inner.plan.search.worst_total)  # the robust plan
+            seen.clear()
+            scale[0] = factor
+            ctrl.command(0.0, np.array([0.0, 0.05]), np.zeros(2))
+            assert seen == calls, (optimise, factor)
+            assert ctrl.replans[-1].kind == "start" and ctrl.replans[-1].used
+            assert not ctrl.inner.plan.search.near

@@ -176,6 +176,7 @@ def test_reprofile_ranks_the_family_again_near_a_seed_and_is_refused_elsewhere(p
     kept = replan(plan, start, near=plan, sensitivity=False)
     again = replan(plan, start, near=plan, sensitivity=False, reprofile=True)
     assert "near a seed" in again.search.method and "family's profiles" in again.search.method
+    assert again.search.near and kept.search.near
     assert again.durations.total <= kept.durations.total + 1e-9
     assert nonholo.check.passes(again.check)
     with pytest.raises(nonholo.InputError, match="reprofile"):
@@ -186,6 +187,27 @@ def test_reprofile_ranks_the_family_again_near_a_seed_and_is_refused_elsewhere(p
     p3 = nonholo.plan(arm3, [0, 0, 0], [0.6, -0.4, 1.2], scene=None)
     with pytest.raises(nonholo.InputError, match="reprofile"):
         replan(p3, p3.start, near=p3, reprofile=True)
+
+
+def test_the_family_is_the_first_optimised_profile_of_either_swing(planar_2r):
+    """A plan whose Swing A keeps the cycloid and whose Swing B does not still has its
+    family: the robust whole re-plan ranks its profiles (it would rank the cycloid's alone
+    if the family were read from Swing A)."""
+    import dataclasses
+
+    from nonholo.planner import replan
+    from nonholo.profiles import CYCLOID, Cycloid
+
+    plan = nonholo.plan(planar_2r, [0, 0], (1.46, 0.93), optimize_profiles=True, scene=None)
+    assert not isinstance(plan.swing_b.profile, Cycloid)
+    mixed = dataclasses.replace(plan, swing_a=dataclasses.replace(plan.swing_a,
+                                                                  profile=CYCLOID))
+    again = replan(mixed, [0.0, 0.05], uncertainty=nonholo.Uncertainty(), sensitivity=False)
+    assert "profile pairings" in again.search.method
+    cyc = dataclasses.replace(mixed, swing_b=dataclasses.replace(plan.swing_b,
+                                                                 profile=CYCLOID))
+    alone = replan(cyc, [0.0, 0.05], uncertainty=nonholo.Uncertainty(), sensitivity=False)
+    assert "profile pairings" not in alone.search.method
 
 
 def test_a_search_from_rest_near_a_seed_lands_in_an_independent_replay(planar_2r):
@@ -208,6 +230,7 @@ def test_a_seed_from_rest_beyond_the_joint_limits_falls_back_on_the_whole_search
     far = dataclasses.replace(plan, intermediate=np.array([100.0]))
     p = replan(plan, [0.0, 0.05], near=far)
     assert "near a seed" not in p.search.method and nonholo.check.passes(p.check)
+    assert not p.search.near and not plan.search.near  # the whole search's, as the report says
 
 
 def test_a_seed_from_rest_needs_the_fast_search_and_an_exact_plan(planar_2r):

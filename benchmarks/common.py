@@ -30,9 +30,11 @@ ARMS = [
 ]
 
 
-def pooled(job: Callable[[Any], list], jobs: list, workers: int, what: str = "plans") -> list:
+def pooled(job: Callable[[Any], list], jobs: list, workers: int, what: str = "plans",
+           done: str = "simulated", unit: str = "simulations") -> list:
     """Every job's results (``job`` returns a list) from ``workers`` spawned processes, with
-    a progress line and, at the end, how many results in how long."""
+    a progress line ("k/n {what} {done}") and, at the end, how many results ({unit}) in how
+    long."""
     import multiprocessing
 
     t0 = time.perf_counter()
@@ -40,9 +42,9 @@ def pooled(job: Callable[[Any], list], jobs: list, workers: int, what: str = "pl
     with multiprocessing.get_context("spawn").Pool(workers) as pool:
         for k, part in enumerate(pool.imap_unordered(job, jobs), 1):
             out += part
-            print(f"\r{k}/{len(jobs)} {what} simulated ({time.perf_counter() - t0:.0f} s)",
+            print(f"\r{k}/{len(jobs)} {what} {done} ({time.perf_counter() - t0:.0f} s)",
                   end="", flush=True)
-    print(f"\n{len(out)} simulations in {time.perf_counter() - t0:.0f} s with {workers} "
+    print(f"\n{len(out)} {unit} in {time.perf_counter() - t0:.0f} s with {workers} "
           "processes\n")
     return out
 

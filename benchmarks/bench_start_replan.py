@@ -1,0 +1,171 @@
+"""The landing controller's plan from a measured start, three ways side by side.
+
+Run: python benchmarks/bench_start_replan.py [--quick] [--workers N]
+
+When the measured start is off the plan's, the landing controller (``nonholo.feedback``,
+``LandingController``, with its default ``Landing``: masses ±10 %) plans again from there. Its
+plan from the plan's start is the robust one it made when it was made; from the measured start
+it tries, in this order:
+
+- *kept*: the window of ±0.1 rad about that plan's posture, its profiles kept
+  (``replan(..., near=plan, uncertainty=...)``);
+- *ranked again*: where a plan with optimised profiles costs more than ``Landing.near_factor``
+  (1.05) × the plan's worst time there, the same window with the family's profiles ranked
+  again (``reprofile=True``);
+- *whole*: beyond ``Landing.robust_factor`` (1.5) ×, the whole robust search.
+
+Here each of the three runs on every case, whatever the controller would pick, so their wall
+times and worst times compare. Cases: the 56 goals of the Fig. 4 grid (as
+bench_closed_loop.py), passive start errors of +0.05 and −0.05 rad; cycloid and optimised
+bang-bang plans, and optimised trapezoid plans (peak jerk 200 rad/s³) on 20 goals.
+
+Printed per family: the median and worst wall time of each way, their ratio to the whole
+search's median, how many cases the kept profiles cost more than 1.05 × the plan's worst time,
+how many of those each way ends within 1 % of the whole search's worst time, and the
+controller's pick (its rule applied to the three) against the whole search.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from common import pool_parser, pooled
+
+ERRORS = (0.05, -0.05)
+JERK = 200.0
+#: Within this factor of the whole search's worst time, a way "found the whole search's".
+CLOSE = 1.01
+
+
+@dataclass
+class Case:
+    family: str
+    goal: tuple[float, float]
+    error: float
+    plan: float  # the robust plan's worst time from the plan's start, s
+    optimised: bool  # the robust plan keeps optimised profiles (not two cycloids)
+    windowed: bool  # the kept way's plan is from the window (not replan's fall-back)
+    worst: dict[str, float]  # way -> worst time of its plan (inf: none), s
+    wall: dict[str, float]  # way -> wall time, s
+
+    def far(self, near: float) -> bool:
+        """The kept profiles cost more than ``near`` × the plan's worst time."""
+        return self.optimised and self.windowed and not self.worst["kept"] <= near * self.plan
+
+    def picked(self, near: float, robust: float) -> tuple[float, float]:
+        """(worst time, wall) of what the controller picks, by its rule (``_at_start``)."""
+        got, wall = self.worst["kept"], self.wall["kept"]
+        if not self.windowed:  # the kept way fell back to the whole search itself
+            return got, wall
+        if self.far(near):
+            got, wall = min(got, self.worst["again"]), wall + self.wall["again"]
+        if not got <= robust * self.plan:
+            return self.worst["whole"], wall + self.wall["whole"]
+        return got, wall
+
+
+def _job(args: tuple) -> list[Case]:
+    import nonholo
+    from nonholo.feedback import LandingController
+    from nonholo.profiles import Cycloid
+
+    family, goal = args
+    arm = nonholo.load("planar_2r")
+    opt = {"optimize_profiles": family != "cycloid"}
+    if family == "trapezoid":
+        opt["max_jerk"] = JERK
+    try:
+        plan = nonholo.plan(arm, (0.0, 0.0), goal, scene=None, **opt)
+    except nonholo.NoPlanError:
+        return []
+    ctl = LandingController(plan)
+    p = ctl.inner.plan
+    if not np.isfinite(p.search.worst_total):
+        return []  # the nominal plan was kept: no robust plan to be near
+    u = ctl.settings.uncertainty
+    optimised = not all(isinstance(sw.profile, Cycloid) for sw in (p.swing_a, p.swing_b))
+    out = []
+    for err in ERRORS:
+        theta = p.start.copy()
+        theta[arm.p] += err
+        ways = {"kept": lambda: ctl._replan(theta, 0.0, near=p, uncertainty=u)}
+        if family != "cycloid":
+            ways["again"] = lambda: ctl._replan(theta, 0.0, near=p, uncertainty=u,
+                                                reprofile=True)
+        ways["whole"] = lambda: ctl._robust(theta)
+        worst, wall, windowed = {}, {}, False
+        for name, way in ways.items():
+            t0 = time.perf_counter()
+            new, _ = way()
+            wall[name] = time.perf_counter() - t0
+            if new is not None and not np.isfinite(new.search.worst_total):
+                new = None  # the whole search's nominal plan: no worst time to compare
+            worst[name] = np.inf if new is None else new.search.worst_total
+            windowed = windowed or (name == "kept" and new is not None and new.search.near)
+        out.append(Case(family, tuple(goal), err, float(p.search.worst_total), optimised,
+                        windowed, worst, wall))
+    return out
+
+
+def _jobs(quick: bool) -> list[tuple]:
+    grid = [(float(a), float(p)) for a in np.linspace(0.3, 3.0, 4 if quick else 8)
+            for p in np.linspace(-2.8, 2.8, 3 if quick else 7)]
+    coarse = [(float(a), float(p)) for a in np.linspace(0.3, 3.0, 3 if quick else 5)
+              for p in np.linspace(-2.8, 2.8, 2 if quick else 4)]
+    return ([("cycloid", g) for g in grid] + [("bang-bang", g) for g in grid]
+            + [("trapezoid", g) for g in coarse])
+
+
+def _row(name: str, wall: np.ndarray, got: np.ndarray, whole: np.ndarray, far: np.ndarray,
+         base: float) -> None:
+    """One way's line: wall times (ms); worst times against the whole search's (s), over the
+    cases where the whole search has a robust plan."""
+    ok = np.isfinite(whole)
+    close = ok & (got <= CLOSE * whole)
+    print(f"  {name:<8}{np.median(wall):>8.1f} ms{wall.max():>8.1f} ms"
+          f"{np.median(wall) / base:>7.2f}{int(close.sum()):>9}/{int(ok.sum())}"
+          f"{int(close[far].sum()):>9}/{int((far & ok).sum())}")
+
+
+def _table(cases: list[Case]) -> None:
+    from nonholo.feedback import Landing
+
+    near, robust = Landing().near_factor, Landing().robust_factor
+    for family in ("cycloid", "bang-bang", "trapezoid"):
+        cs = [c for c in cases if c.family == family]
+        if not cs:
+            continue
+        whole = np.array([c.worst["whole"] for c in cs])
+        base = float(np.median([c.wall["whole"] for c in cs])) * 1e3
+        far = np.array([c.far(near) for c in cs])
+        print(f"{family}: {len(cs)} cases, {sum(c.optimised for c in cs)} with optimised "
+              f"robust profiles; the profiles kept > {near} x the plan's worst time in "
+              f"{int(far.sum())}; replan fell back to the whole search in "
+              f"{sum(not c.windowed for c in cs)}; the whole search's plan nominal in "
+              f"{int((~np.isfinite(whole)).sum())}")
+        print(f"  {'way':<8}{'median':>11}{'worst':>11}{'ratio':>7}{'within 1 % of whole':>21}"
+              f"{f'of the >{near}x':>14}")
+        for w in (w for w in ("kept", "again", "whole") if w in cs[0].wall):
+            _row(w, np.array([c.wall[w] for c in cs]) * 1e3,
+                 np.array([c.worst[w] for c in cs]), whole, far, base)
+        pick = np.array([c.picked(near, robust) for c in cs])
+        _row("picked", pick[:, 1] * 1e3, pick[:, 0], whole, far, base)
+        ok = np.isfinite(whole) & np.isfinite(pick[:, 0])
+        longer = pick[ok, 0] / whole[ok]
+        print(f"  picked / whole worst time: median {np.median(longer):.4f}, worst "
+              f"{longer.max():.4f}; picked within 50 ms: "
+              f"{100 * np.mean(pick[:, 1] <= 0.05):.1f} %\n")
+
+
+def main() -> None:
+    args = pool_parser(__doc__).parse_args()
+    cases = pooled(_job, _jobs(args.quick), args.workers, what="goals", done="planned",
+                   unit="cases (each three ways)")
+    _table(cases)
+
+
+if __name__ == "__main__":
+    main()

@@ -142,7 +142,8 @@ def robust_search(problem: Problem, options: SearchOptions, uncertainty: Uncerta
     of ``uncertainty`` (see the module). The plan is built on the nominal model.
 
     ``variants`` (one active joint): (Swing A, Swing B) profile pairs whose every pairing
-    (Swing A of one, Swing B of another) is ranked too, as the profiles' optimisation does.
+    (Swing A of one, Swing B of another) is ranked too, as the profiles' optimisation does
+    (near a seed, the problem's own pair among them is always a finalist).
 
     ``near``: a posture (n-1,) rad, e.g. of a plan from a nearby start, about which alone the
     search looks, a fraction of the whole search's time. One active joint: within
@@ -199,7 +200,13 @@ def robust_search(problem: Problem, options: SearchOptions, uncertainty: Uncerta
         ranked = _worst(problem, ends)  # (G_A, G_B, F): Swing A of pair i with B of pair j
         best = ranked.worst.min(axis=2)
         picks: dict[tuple[int, int], list[int]] = {}
-        for flat in np.argsort(best, axis=None, kind="stable")[:PAIRINGS]:
+        top = [int(f) for f in np.argsort(best, axis=None, kind="stable")[:PAIRINGS]]
+        if near is not None and problem.profiles in pairs:
+            # Near a seed, the request's own profiles are finalists too: never worse than
+            # keeping them.
+            own = pairs.index(problem.profiles) * (len(pairs) + 1)
+            top += [own] if own not in top else []
+        for flat in top:
             ga, gb = np.unravel_index(int(flat), best.shape)
             if not np.isfinite(best[ga, gb]):
                 continue

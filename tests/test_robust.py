@@ -84,8 +84,26 @@ def test_a_robust_search_near_an_optimised_seed_can_rank_its_profiles_again(plan
     assert nonholo.check.passes(again.check)
     assert kept.search.worst_total > 1.1 * whole.search.worst_total  # the case is a real one
     assert again.search.worst_total <= 1.002 * whole.search.worst_total
-    assert again.search.worst_total <= 1.002 * kept.search.worst_total
+    assert again.search.worst_total <= kept.search.worst_total * (1 + 1e-12)
     assert again.search.evaluations < 0.25 * whole.search.evaluations
+
+
+@pytest.mark.parametrize("goal", [(0.3, -2.8), (1.46, 0.93), (2.61, 1.87)])
+def test_ranking_the_profiles_again_near_a_seed_is_never_worse_than_keeping_them(planar_2r,
+                                                                                  goal):
+    """The seed's own profile pair is always among the finalists of the ranking again (not
+    only the best-ranked pairings, whose full integration may come out worse): from a start
+    0.01 rad off, where the kept profiles are near their optimum, the worst time ranked
+    again is at most the kept one's."""
+    u, opt = Uncertainty(), SearchOptions(min_free=0.1)
+    plan = nonholo.plan(planar_2r, [0, 0], goal, optimize_profiles=True, scene=None)
+    seed = replan(plan, plan.start, uncertainty=u, search_options=opt, sensitivity=False)
+    for off in (0.01, -0.01):
+        kw = dict(uncertainty=u, search_options=opt, near=seed, sensitivity=False)
+        kept = replan(seed, [0.0, off], **kw)
+        again = replan(seed, [0.0, off], reprofile=True, **kw)
+        assert again.search.near and kept.search.near
+        assert again.search.worst_total <= kept.search.worst_total * (1 + 1e-12), (goal, off)
 
 
 def test_a_robust_search_near_a_seed_with_several_active_joints():

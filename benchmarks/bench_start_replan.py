@@ -12,10 +12,12 @@ it tries, in this order:
 - *ranked again*: where a plan with optimised profiles costs more than ``Landing.near_factor``
   (1.05) × the plan's worst time there, the same window with the family's profiles ranked
   again (``reprofile=True``);
-- *whole*: beyond ``Landing.robust_factor`` (1.5) ×, the whole robust search.
+- *whole*: beyond ``Landing.robust_factor`` (1.5) ×, the whole search (robust, and the
+  nominal one, whose plan it takes where the robust one costs more than 1.5 × its time).
 
 Here each of the three runs on every case, whatever the controller would pick, so their wall
-times and worst times compare. Cases: the 56 goals of the Fig. 4 grid (as
+times and worst times compare (and the nominal whole search alone, timed for the pick where
+ranking again fell back to the robust whole search itself). Cases: the 56 goals of the Fig. 4 grid (as
 bench_closed_loop.py), passive start errors of +0.05 and −0.05 rad; cycloid and optimised
 bang-bang plans, and optimised trapezoid plans (peak jerk 200 rad/s³) on 20 goals.
 
@@ -47,23 +49,27 @@ class Case:
     error: float
     plan: float  # the robust plan's worst time from the plan's start, s
     optimised: bool  # the robust plan keeps optimised profiles (not two cycloids)
-    windowed: bool  # the kept way's plan is from the window (not replan's fall-back)
+    windowed: dict[str, bool]  # way -> its plan is from the window (not replan's fall-back)
     worst: dict[str, float]  # way -> worst time of its plan (inf: none), s
     wall: dict[str, float]  # way -> wall time, s
 
     def far(self, near: float) -> bool:
         """The kept profiles cost more than ``near`` × the plan's worst time."""
-        return self.optimised and self.windowed and not self.worst["kept"] <= near * self.plan
+        return (self.optimised and self.windowed["kept"]
+                and not self.worst["kept"] <= near * self.plan)
 
     def picked(self, near: float, robust: float) -> tuple[float, float]:
         """(worst time, wall) of what the controller picks, by its rule (``_at_start``)."""
         got, wall = self.worst["kept"], self.wall["kept"]
-        if not self.windowed:  # the kept way fell back to the whole search itself
+        if not self.windowed["kept"]:  # the kept way fell back to the whole search itself
             return got, wall
+        whole = self.wall["whole"]
         if self.far(near):
             got, wall = min(got, self.worst["again"]), wall + self.wall["again"]
+            if not self.windowed["again"]:  # ... or ranking again did: the nominal one left
+                whole = self.wall["nominal"]
         if not got <= robust * self.plan:
-            return self.worst["whole"], wall + self.wall["whole"]
+            return self.worst["whole"], wall + whole
         return got, wall
 
 
@@ -96,7 +102,8 @@ def _job(args: tuple) -> list[Case]:
             ways["again"] = lambda: ctl._replan(theta, 0.0, near=p, uncertainty=u,
                                                 reprofile=True)
         ways["whole"] = lambda: ctl._robust(theta)
-        worst, wall, windowed = {}, {}, False
+        ways["nominal"] = lambda: ctl._replan(theta, 0.0)
+        worst, wall, windowed = {}, {}, {}
         for name, way in ways.items():
             t0 = time.perf_counter()
             new, _ = way()
@@ -104,7 +111,7 @@ def _job(args: tuple) -> list[Case]:
             if new is not None and not np.isfinite(new.search.worst_total):
                 new = None  # the whole search's nominal plan: no worst time to compare
             worst[name] = np.inf if new is None else new.search.worst_total
-            windowed = windowed or (name == "kept" and new is not None and new.search.near)
+            windowed[name] = new is not None and new.search.near
         out.append(Case(family, tuple(goal), err, float(p.search.worst_total), optimised,
                         windowed, worst, wall))
     return out
@@ -144,7 +151,7 @@ def _table(cases: list[Case]) -> None:
         print(f"{family}: {len(cs)} cases, {sum(c.optimised for c in cs)} with optimised "
               f"robust profiles; the profiles kept > {near} x the plan's worst time in "
               f"{int(far.sum())}; replan fell back to the whole search in "
-              f"{sum(not c.windowed for c in cs)}; the whole search's plan nominal in "
+              f"{sum(not c.windowed['kept'] for c in cs)}; the whole search's plan nominal in "
               f"{int((~np.isfinite(whole)).sum())}")
         print(f"  {'way':<8}{'median':>11}{'worst':>11}{'ratio':>7}{'within 1 % of whole':>21}"
               f"{f'of the >{near}x':>14}")

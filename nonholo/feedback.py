@@ -450,12 +450,11 @@ class Landing:
             again near the plan's posture (``replan(..., near=, reprofile=True)``), and
             only where that is more than ``robust_factor`` × the plan's does the whole
             robust search run. (The profiles' optimum moves with the start: from starts
-            0.05 rad off over the Fig. 4 grid, near the robust plan with its profiles kept
-            was more than 1 % longer than the whole search in 27 of 112 cases, against 4 of
-            112 with the cycloid; the profiles ranked again near it came within 1 % of the
-            whole search in 14 of the 20 cases beyond 1.05 ×, in a sixth of its time. The
-            factor compares with the plan's time, not the whole search's, which is not
-            known.)
+            0.05 rad off over the Fig. 4 grid, bang-bang, the profiles kept cost more than
+            1.05 × the plan's in 18 of 110 cases; ranked again near it, 12 of the 16 of
+            those with a robust whole search came within 1 % of that search, against 3 kept,
+            in a fifth of its time: ``benchmarks/bench_start_replan.py``. The factor
+            compares with the plan's time, not the whole search's, which is not known.)
         latency: A re-plan's result is used this long after the state it starts from was
             measured (s): the arm holds meanwhile, and a plan from the turning passive joint
             starts from the angle predicted then. A re-plan whose computation takes longer
@@ -835,7 +834,10 @@ class LandingController:
             new, wall = self._replan(theta, 0.0, near=p,
                                      uncertainty=cfg.uncertainty if robust else None)
             # replan fell back to the whole search (nothing passed in the window): not again.
+            # (None: that search found nothing either; near's own refusals cannot apply to
+            # an exact plan's posture with the fast search.)
             whole = new is None or not new.search.near
+            known = (new, robust) if whole else None
             worst = (lambda q: q.search.worst_total) if robust else (
                 lambda q: q.durations.total)
             kept = (robust and r.a.size == 1 and not all(isinstance(sw.profile, Cycloid)
@@ -847,6 +849,8 @@ class LandingController:
                 # kept ones among them), the better of the two taken.
                 again, more = self._replan(theta, 0.0, near=p, uncertainty=cfg.uncertainty,
                                            reprofile=True)
+                if again is None or not again.search.near:
+                    known = (again, True)  # it fell back to the whole robust search itself
                 if again is not None and worst(again) < worst(new):
                     new = again
                 wall, factor = wall + more, cfg.robust_factor
@@ -855,7 +859,7 @@ class LandingController:
                 # outside the window, or other profiles be better there: the robust search
                 # ranks the family's again): the whole search, unless replan ran it already.
                 if cfg.uncertainty is not None:
-                    new, more = self._robust(theta, (new, robust) if whole else None)
+                    new, more = self._robust(theta, known)
                 elif not whole:
                     new, more = self._replan(theta, 0.0)
                 else:

@@ -143,7 +143,7 @@ def robust_search(problem: Problem, options: SearchOptions, uncertainty: Uncerta
 
     ``variants`` (one active joint): (Swing A, Swing B) profile pairs whose every pairing
     (Swing A of one, Swing B of another) is ranked too, as the profiles' optimisation does
-    (near a seed, the problem's own pair among them is always a finalist).
+    (near a seed, the problem's own pair, when among them, is always a finalist).
 
     ``near``: a posture (n-1,) rad, e.g. of a plan from a nearby start, about which alone the
     search looks, a fraction of the whole search's time. One active joint: within

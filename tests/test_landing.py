@@ -525,3 +525,35 @@ def test_where_nothing_passes_near_the_plan_its_whole_search_is_not_run_again(
             assert seen == calls, (optimise, factor)
             assert ctrl.replans[-1].kind == "start" and ctrl.replans[-1].used
             assert not ctrl.inner.plan.search.near
+
+
+def test_where_ranking_the_profiles_again_falls_back_its_whole_search_is_not_run_again(
+        arm, monkeypatch):
+    """The window with the optimised profiles kept passes but costs over robust_factor ×
+    the plan's; ranking them again finds nothing in the window, so replan runs the whole
+    robust search itself: the controller adds only the nominal search to it."""
+    import dataclasses
+
+    import nonholo.planner as planner
+
+    replan, seen = planner.replan, []
+
+    def windows(plan, start, **kw):  # noqa: ANN001, ANN202
+        again = kw.pop("reprofile", False)
+        near = kw.pop("near", None) if again else kw.get("near")
+        seen.append(("again" if again else near is not None, kw.get("uncertainty") is not None))
+        out = replan(plan, start, **kw)
+        if near is not None or again:
+            return dataclasses.replace(out, search=dataclasses.replace(
+                out.search, worst_total=(100.0 if again else 2.0) * out.search.worst_total))
+        return out
+
+    plan = nonholo.plan(arm, [0, 0], (1.46, -0.93), optimize_profiles=True, scene=None)
+    ctrl = LandingController(plan)
+    before = ctrl.inner.plan
+    assert np.isfinite(before.search.worst_total)
+    assert not all(isinstance(sw.profile, Cycloid) for sw in (before.swing_a, before.swing_b))
+    monkeypatch.setattr(planner, "replan", windows)
+    ctrl.command(0.0, np.array([0.0, 0.05]), np.zeros(2))
+    assert seen == [(True, True), ("again", True), (False, False)]
+    assert ctrl.replans[-1].kind == "start" and ctrl.replans[-1].used

@@ -32,11 +32,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from common import pool_parser, pooled, print_walls
+from common import JERK, fig4_grid, pool_parser, pooled, print_walls
 
 CASES = [(0.05, 0.05), (-0.05, -0.05), (0.10, -0.05), (-0.10, 0.05)]
-#: Peak jerk of the trapezoid plans, rad/s³ (they are optimised under it).
-JERK = 200.0
 LAWS = ("landing", "feedback", "feedforward")
 TOL = 5e-3
 
@@ -120,13 +118,10 @@ def _job(args: tuple) -> list[Run]:
 
 
 def _jobs(quick: bool) -> list[tuple]:
-    ta = np.linspace(0.3, 3.0, 4 if quick else 8)
-    tp = np.linspace(-2.8, 2.8, 3 if quick else 7)
-    grid = [(float(a), float(p)) for a in ta for p in tp]
+    grid = fig4_grid(4, 3) if quick else fig4_grid(8, 7)
     jobs = [("planar_2r cycloid", "planar_2r", (0.0, 0.0), g, False) for g in grid]
     jobs += [("planar_2r optimised", "planar_2r", (0.0, 0.0), g, True) for g in grid]
-    coarse = [(float(a), float(p)) for a in np.linspace(0.3, 3.0, 3 if quick else 5)
-              for p in np.linspace(-2.8, 2.8, 2 if quick else 4)]
+    coarse = fig4_grid(3, 2) if quick else fig4_grid(5, 4)
     jobs += [("planar_2r trapezoid", "planar_2r", (0.0, 0.0), g, "trapezoid") for g in coarse]
     rng = np.random.default_rng(0)
     for _ in range(3 if quick else 10):

@@ -30,7 +30,7 @@ import time
 import numpy as np
 
 from bench_closed_loop import CASES, Run, _table
-from common import pool_parser, pooled, print_walls
+from common import fig4_grid, pool_parser, pooled, print_walls
 
 TWO_PI = 2.0 * np.pi
 LABELS = ("angles alone", "measured rate", "Sec. 4")
@@ -61,8 +61,7 @@ def _job(args: tuple) -> list[Run]:
 
 def _jobs(quick: bool) -> list[tuple]:
     n = 2 if quick else 5
-    grid = [(float(a), float(p)) for a in np.linspace(0.3, 3.0, n)
-            for p in np.linspace(-2.8, 2.8, n)]
+    grid = fig4_grid(n, n)
     jobs = []
     for bits, velocity, labels in ((16, "difference", LABELS), (16, "observer", LABELS),
                                    (14, "difference", LABELS[:1]),

@@ -34,10 +34,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from common import pool_parser, pooled
+from common import JERK, fig4_grid, pool_parser, pooled
 
 ERRORS = (0.05, -0.05)
-JERK = 200.0
 #: Within this factor of the whole search's worst time, a way "found the whole search's".
 CLOSE = 1.01
 
@@ -76,7 +75,7 @@ class Case:
 def _job(args: tuple) -> list[Case]:
     import nonholo
     from nonholo.feedback import LandingController
-    from nonholo.profiles import Cycloid
+    from nonholo.profiles import family_of
 
     family, goal = args
     arm = nonholo.load("planar_2r")
@@ -92,7 +91,7 @@ def _job(args: tuple) -> list[Case]:
     if not np.isfinite(p.search.worst_total):
         return []  # the nominal plan was kept: no robust plan to be near
     u = ctl.settings.uncertainty
-    optimised = not all(isinstance(sw.profile, Cycloid) for sw in (p.swing_a, p.swing_b))
+    optimised = family_of((p.swing_a.profile, p.swing_b.profile)) is not None
     out = []
     for err in ERRORS:
         theta = p.start.copy()
@@ -118,10 +117,8 @@ def _job(args: tuple) -> list[Case]:
 
 
 def _jobs(quick: bool) -> list[tuple]:
-    grid = [(float(a), float(p)) for a in np.linspace(0.3, 3.0, 4 if quick else 8)
-            for p in np.linspace(-2.8, 2.8, 3 if quick else 7)]
-    coarse = [(float(a), float(p)) for a in np.linspace(0.3, 3.0, 3 if quick else 5)
-              for p in np.linspace(-2.8, 2.8, 2 if quick else 4)]
+    grid = fig4_grid(4, 3) if quick else fig4_grid(8, 7)  # as bench_closed_loop.py
+    coarse = fig4_grid(3, 2) if quick else fig4_grid(5, 4)
     return ([("cycloid", g) for g in grid] + [("bang-bang", g) for g in grid]
             + [("trapezoid", g) for g in coarse])
 

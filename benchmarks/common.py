@@ -18,6 +18,18 @@ def median_time(fn: Callable[[], Any], repeat: int) -> tuple[float, Any]:
     return statistics.median(times), out
 
 
+def fig4_grid(n_a: int, n_p: int) -> list[tuple[float, float]]:
+    """Goals (θ_a, θ_p) over the paper's Fig. 4: θ_a from 0.3 to 3.0 rad in ``n_a`` steps ×
+    θ_p from −2.8 to 2.8 rad in ``n_p`` steps (start (0, 0))."""
+    import numpy as np
+
+    return [(float(a), float(p)) for a in np.linspace(0.3, 3.0, n_a)
+            for p in np.linspace(-2.8, 2.8, n_p)]
+
+
+#: Peak jerk of the benchmarks' optimised trapezoid plans, rad/s³.
+JERK = 200.0
+
 #: The arms the benchmarks plan on: name, how to load it, start and goal (rad).
 ARMS = [
     ("planar_2r", dict(robot="planar_2r", passive="joint2"), [0, 0], [0.524, 1.571]),

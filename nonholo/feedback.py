@@ -44,7 +44,7 @@ from .check import Retiming, passes
 from .errors import InputError, NoPlanError
 from .estimate import AngleHistory, Observer, window
 from .integrate import PassivePath, QuinticSpline, _as_batch, integrate_swing
-from .profiles import Cycloid
+from .profiles import family_of
 from .model import UnderactuatedRobot
 from .constants import TWO_PI
 from .results import Phase, Plan
@@ -840,8 +840,8 @@ class LandingController:
             known = (new, robust) if whole else None
             worst = (lambda q: q.search.worst_total) if robust else (
                 lambda q: q.durations.total)
-            kept = (robust and r.a.size == 1 and not all(isinstance(sw.profile, Cycloid)
-                                                         for sw in (p.swing_a, p.swing_b)))
+            kept = (robust and r.a.size == 1
+                    and family_of((p.swing_a.profile, p.swing_b.profile)) is not None)
             kept = kept and not whole
             factor = cfg.near_factor if kept else cfg.robust_factor
             if kept and not worst(new) <= factor * worst(p):

@@ -26,7 +26,7 @@ from .errors import CollisionError, InputError, NoPlanError
 from .integrate import RK4, Integrator
 from .model import UnderactuatedRobot
 from .problem import Problem, SwingACache
-from .profiles import CYCLOID, BangBang, Cycloid, Profile, Trapezoid
+from .profiles import CYCLOID, BangBang, Cycloid, Profile, Trapezoid, family_of
 from .polish import PolishOptions, polish_plan, require_casadi
 from .results import Plan, build_plan
 from .search import Found, SearchOptions, profile_pair, ranking_integrator, search
@@ -390,9 +390,8 @@ def replan(plan: Plan, start: Any, *, start_rate: float = 0.0,
     if start_rate:
         return plan_turning(problem, options, start_rate, verify, replay_rate, near,
                             sensitivity)
-    family = next((type(sw.profile) for sw in (plan.swing_a, plan.swing_b)
-                   if not isinstance(sw.profile, Cycloid)), Cycloid)
-    variants = None if family is Cycloid else [problem.profiles, *_variants(family)]
+    family = family_of((plan.swing_a.profile, plan.swing_b.profile))
+    variants = None if family is None else [problem.profiles, *_variants(family)]
 
     def planned(seed: np.ndarray | None) -> Plan:
         again = seed is None or reprofile
@@ -400,7 +399,7 @@ def replan(plan: Plan, start: Any, *, start_rate: float = 0.0,
             found = (robust_search(problem, options, uncertainty,
                                    variants if again else None, near=seed)
                      if uncertainty is not None else search(
-                         problem, options, family if reprofile and variants else None,
+                         problem, options, family if reprofile else None,
                          near=seed))
         result = _built(problem, found)
         return verified(result, problem, found, replay_rate, sensitivity) if verify else result

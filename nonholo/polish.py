@@ -55,7 +55,7 @@ from .constraints import (
 from .errors import InputError, NoPlanError
 from .integrate import PassivePath
 from .model import UnderactuatedRobot
-from .profiles import CYCLOID, Cycloid, Profile
+from .profiles import CYCLOID, Profile, family_of
 from .problem import Problem, SwingACache
 from .results import Durations, Phase, Plan, PolishReport, Samples, build_plan
 from .search import Found
@@ -945,7 +945,7 @@ def _posture_seeds(plan: Plan, count: int, problem: Problem | None = None,
     s, g, m = plan.start[r.a], plan.goal[r.a], np.asarray(plan.intermediate, dtype=float)
     profiles = (plan.swing_a.profile, plan.swing_b.profile)
     # Profiles of a family (either swing's, the other may be the cycloid): optimised again.
-    family = next((type(f) for f in profiles if not isinstance(f, Cycloid)), None)
+    family = family_of(profiles)
     options = SearchOptions()
     cache = SwingACache(16)  # the searches integrate the same Swing A candidates
 

@@ -23,6 +23,7 @@ integrated to the integrator's order across them.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -90,6 +91,12 @@ class Cycloid:
 
 
 CYCLOID = Cycloid()
+
+
+def family_of(profiles: Iterable[Profile]) -> type | None:
+    """The profile family (its class) of a plan's swings: the first that is not the
+    cycloid (the other swing may be), None where every one is the cycloid."""
+    return next((type(f) for f in profiles if not isinstance(f, Cycloid)), None)
 
 
 def _check_fraction(name: str, value: float, lo: float, hi: float, closed_hi: bool) -> float:

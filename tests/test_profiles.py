@@ -162,3 +162,12 @@ def test_optimize_profiles_with_the_exhaustive_search_is_refused(planar_2r):
     with pytest.raises(InputError, match="fast search"):
         nonholo.plan(planar_2r, PAPER_START, PAPER_GOAL, optimize_profiles=True,
                      search_options=nonholo.SearchOptions(mode="grid"))
+
+
+def test_the_family_of_a_plans_profiles_is_the_first_that_is_not_the_cycloid():
+    from nonholo.profiles import family_of
+
+    assert family_of((CYCLOID, CYCLOID)) is None
+    assert family_of((CYCLOID, Trapezoid(0.4, 0.5))) is Trapezoid
+    assert family_of((BangBang(0.3), CYCLOID)) is BangBang
+    assert family_of(()) is None

@@ -24,7 +24,10 @@ bang-bang plans, and optimised trapezoid plans (peak jerk 200 rad/s³) on 20 goa
 Printed per family: the median and worst wall time of each way, their ratio to the whole
 search's median, how many cases the kept profiles cost more than 1.05 × the plan's worst time,
 how many of those each way ends within 1 % of the whole search's worst time, and the
-controller's pick (its rule applied to the three) against the whole search.
+controller's pick (its rule applied to the three) against the whole search: with its default
+``Landing.budget`` (the 50 ms latency: beyond robust_factor, the whole robust search only
+where its estimate, a multiple of the kept way's wall time, fits, else the nominal whole
+search alone), and with no budget.
 """
 
 from __future__ import annotations
@@ -51,30 +54,43 @@ class Case:
     windowed: dict[str, bool]  # way -> its plan is from the window (not replan's fall-back)
     worst: dict[str, float]  # way -> worst time of its plan (inf: none), s
     wall: dict[str, float]  # way -> wall time, s
+    nominal: float  # the time of the whole nominal search's plan (inf: none), s
+    pairs: int  # the profile pairs ranked again (1: the cycloid alone)
 
     def far(self, near: float) -> bool:
         """The kept profiles cost more than ``near`` × the plan's worst time."""
         return (self.optimised and self.windowed["kept"]
                 and not self.worst["kept"] <= near * self.plan)
 
-    def picked(self, near: float, robust: float) -> tuple[float, float]:
-        """(worst time, wall) of what the controller picks, by its rule (``_at_start``)."""
-        got, wall = self.worst["kept"], self.wall["kept"]
+    def picked(self, near: float, robust: float, budget: float = np.inf
+               ) -> tuple[float, float, bool]:
+        """(worst time, wall, whether the plan is the nominal one) of what the controller
+        picks with the wall-time ``budget``, by its rule (``_from_rest``)."""
+        from nonholo.feedback import WHOLE_COST
+
+        unit = self.wall["kept"]
+        got, wall = self.worst["kept"], unit
         if not self.windowed["kept"]:  # the kept way fell back to the whole search itself
-            return got, wall
-        whole = self.wall["whole"]
+            return got, wall, False
+        whole, known = self.wall["whole"], False
         if self.far(near):
             got, wall = min(got, self.worst["again"]), wall + self.wall["again"]
             if not self.windowed["again"]:  # ... or ranking again did: the nominal one left
-                whole = self.wall["nominal"]
+                whole, known = self.wall["nominal"], True
         if not got <= robust * self.plan:
-            return self.worst["whole"], wall + whole
-        return got, wall
+            if known or wall + WHOLE_COST * self.pairs * unit <= budget:
+                return self.worst["whole"], wall + whole, False
+            wall += self.wall["nominal"]  # the whole nominal search against the window's
+            if got <= robust * self.nominal:
+                return got, wall, False
+            return np.inf, wall, True
+        return got, wall, False
 
 
 def _job(args: tuple) -> list[Case]:
     import nonholo
     from nonholo.feedback import LandingController
+    from nonholo.planner import _variants
     from nonholo.profiles import family_of
 
     family, goal = args
@@ -91,7 +107,9 @@ def _job(args: tuple) -> list[Case]:
     if not np.isfinite(p.search.worst_total):
         return []  # the nominal plan was kept: no robust plan to be near
     u = ctl.settings.uncertainty
-    optimised = family_of((p.swing_a.profile, p.swing_b.profile)) is not None
+    fam = family_of((p.swing_a.profile, p.swing_b.profile))
+    optimised = fam is not None
+    pairs = 1 + len(_variants(fam) or ())
     out = []
     for err in ERRORS:
         theta = p.start.copy()
@@ -102,17 +120,19 @@ def _job(args: tuple) -> list[Case]:
                                                 reprofile=True)
         ways["whole"] = lambda: ctl._robust(theta)
         ways["nominal"] = lambda: ctl._replan(theta, 0.0)
-        worst, wall, windowed = {}, {}, {}
+        worst, wall, windowed, nominal = {}, {}, {}, np.inf
         for name, way in ways.items():
             t0 = time.perf_counter()
             new, _ = way()
             wall[name] = time.perf_counter() - t0
+            if name == "nominal" and new is not None:
+                nominal = new.durations.total
             if new is not None and not np.isfinite(new.search.worst_total):
                 new = None  # the whole search's nominal plan: no worst time to compare
             worst[name] = np.inf if new is None else new.search.worst_total
             windowed[name] = new is not None and new.search.near
         out.append(Case(family, tuple(goal), err, float(p.search.worst_total), optimised,
-                        windowed, worst, wall))
+                        windowed, worst, wall, nominal, pairs))
     return out
 
 
@@ -137,7 +157,9 @@ def _row(name: str, wall: np.ndarray, got: np.ndarray, whole: np.ndarray, far: n
 def _table(cases: list[Case]) -> None:
     from nonholo.feedback import Landing
 
-    near, robust = Landing().near_factor, Landing().robust_factor
+    cfg = Landing()
+    near, robust = cfg.near_factor, cfg.robust_factor
+    budget_ms = 1e3 * (cfg.latency if cfg.budget is None else cfg.budget)
     for family in ("cycloid", "bang-bang", "trapezoid"):
         cs = [c for c in cases if c.family == family]
         if not cs:
@@ -155,13 +177,16 @@ def _table(cases: list[Case]) -> None:
         for w in (w for w in ("kept", "again", "whole") if w in cs[0].wall):
             _row(w, np.array([c.wall[w] for c in cs]) * 1e3,
                  np.array([c.worst[w] for c in cs]), whole, far, base)
-        pick = np.array([c.picked(near, robust) for c in cs])
-        _row("picked", pick[:, 1] * 1e3, pick[:, 0], whole, far, base)
-        ok = np.isfinite(whole) & np.isfinite(pick[:, 0])
-        longer = pick[ok, 0] / whole[ok]
-        print(f"  picked / whole worst time: median {np.median(longer):.4f}, worst "
-              f"{longer.max():.4f}; picked within 50 ms: "
-              f"{100 * np.mean(pick[:, 1] <= 0.05):.1f} %\n")
+        for label, budget in ((f"budget {budget_ms:.0f}", budget_ms * 1e-3),
+                              ("no budget", np.inf)):
+            pick = np.array([c.picked(near, robust, budget) for c in cs])
+            _row("picked", pick[:, 1] * 1e3, pick[:, 0], whole, far, base)
+            ok = np.isfinite(whole) & np.isfinite(pick[:, 0])
+            longer = pick[ok, 0] / whole[ok]
+            print(f"  ({label} ms) picked / whole worst time: median {np.median(longer):.4f}, "
+                  f"worst {longer.max():.4f}; the nominal plan in {int(pick[:, 2].sum())}; "
+                  f"within 50 ms: {100 * np.mean(pick[:, 1] <= 0.05):.1f} %")
+        print()
 
 
 def main() -> None:

@@ -455,73 +455,18 @@ class Landing:
             those with a robust whole search came within 1 % of that search, against 3 kept,
             in a fifth of its time: ``benchmarks/bench_start_replan.py``. The factor
             compares with the plan's time, not the whole search's, which is not known.)
-        latency: A re-plan's result is used this long after the state it starts from was
-            measured (s): the arm holds meanwhile, and a plan from the turning passive joint
-            starts from the angle predicted then. A re-plan whose computation takes longer
-            would arrive late (the simulation reports the wall times).
-        uncertainty: Model errors the plan from the start allows for
-            (:class:`~nonholo.robust.Uncertainty`, default every mass ±10 %): when the
-            controller is made (before the motion, from the plan's start at rest) the motion
-            is planned for the least worst-case time over them (the nominal plan where no
-            robust one exists), and so is a re-plan from a measured start. None: the plan
-            as it is, re-planned only from a start off it, for the least nominal time.
-        robust_factor: The robust plan is taken while its worst time over the uncertainty
-            is at most this multiple of the nominal plan's time.
-        identify: Identify the inertial parameters from the swings before Swing B
-            (:class:`~nonholo.identify.InertialFit`) and go on with the identified model.
-        passive_weight, ridge: The fit's settings (see :class:`~nonholo.identify.InertialFit`).
-            None: 100 with exact angles, 1 with a ``resolution`` (fitted angles' noise in a
-            heavily weighted passive row biases the fit towards zero inertia: a link's
-            first moment 25 % low at 100 on the paper's arm with a 16-bit encoder, 0.4 % at 1).
-        kappa_tolerance: Waiting for θ_pB is allowed while the κ_B it implies is within this
-            multiple of Swing B's bound (1: the limits hold).
-        limit_margin: The re-plans plan with every per-joint limit (acceleration, velocity,
-            jerk, torque) lowered by this fraction, so that the κ_B a measured rate asks for
-            after a re-planned swing stays within the true limits.
-        wait_margin: A new swing from the turning passive joint (Swing C) replaces the wait
-            only when it arrives at least this much earlier (s).
-        min_free: The re-plans' shortest free rotation (s), so that a model error left after
-            the identification does not make the arm miss the passage and wait a turn.
-        max_swing_c: Swings from the turning passive joint, at most.
-        lookahead: Swing C is planned ahead, this long (s) before the end of the time-based
-            swing before it (at the earliest half-way through the swing, so that the
-            identification has data), from the end state predicted on the identified model
-            (starting ``latency`` after the end, as a Swing C planned there would): the
-            re-plan then has that long and the latency to run while the arm moves (unless
-            the predicted wait is within half of ``wait_margin``). At the swing's end
-            it is **re-timed** to the measured state when it can be: with the active joints
-            at rest the passive joint keeps its rate, so it reaches the plan's start angle
-            at a time known at the measurement, and the plan scaled to the measured rate
-            (:meth:`~nonholo.results.Plan.scaled`, exact, its check scaled alike; the bounds
-            and the samples of its limits prepared with the plan made ahead,
-            :class:`~nonholo.check.Retiming`: under a millisecond) starts there, if that is
-            at least ``latency`` and at most ``latency`` + ``wait_margin`` later and the faster plan
-            (a passive joint faster than predicted) holds the limits. Otherwise it is taken
-            as it is when the measured passive angle and rate are within ``ahead_tolerance``
-            (rad, rad/s) of the prediction, and re-planned from the measured state beyond,
-            searching first near the plan made ahead (``replan(..., near=)``, a fraction of
-            the whole search's time). 0: Swing C is planned at the swing's end only.
-        ahead_tolerance: See ``lookahead``.
-        ahead_slack: The Swing C planned ahead starts this much later (s) than a plan made
-            at the swing's end would (``latency`` after it), so that it can be re-timed
-            when the passive joint runs a little ahead of its prediction.
-        max_corrections: Corrective motions after Swing B (the arm not landed), at most ...
-        max_correction_time: ... each at most this long, s.
-        resolution: Resolution of the angle measurements, rad (an encoder's step). With
-            r > 0 the loop does not trust measured rates (differenced quantised angles are
-            off by up to r / period): it fits the measured angles (:mod:`nonholo.estimate`)
-            over a window W sized for a rate deviation of ``0.1 × rate_tolerance``. Its
-            decisions at a swing's end wait W into the free rotation and take the passive
-            state from a line through it (at most ``latency`` into it); the free rotation
-            and a re-plan's wait take the passive joint's state from such lines, the landed
-            check after Swing B a line through the last W; the swings run on the
-            controller's own α-β observer (:class:`~nonholo.estimate.Observer`, on its
-            identified model, from the first sample's measured rates); the prediction of a
-            swing's end and the identification take centred quintic fits (half-width
-            max(1.5 W, 50 ms), that late). Angles continuous (not wrapped). Needs the
-            control period (``command(..., hold=period)``). None: the simulation's encoder
-            resolution (:func:`~nonholo.simulate.simulate`), 0 elsewhere; 0: the measured
-            rates as they come.
+            The whole robust search is subject to ``budget``.
+        budget: The wall time (s) the plan from a measured start at rest may take (None:
+            ``latency``, when the loop needs it; the arm waits at rest for any longer). The
+            whole robust search runs where the time spent so far and its estimate
+            (:data:`WHOLE_COST`) fit in it. Where it does not, and the plan found near the
+            plan's posture is beyond ``robust_factor`` × the plan's (or there is none), the
+            whole nominal search runs instead (the plan's profiles kept; about a third of the
+            robust one's time with the cycloid on the paper's arm, less with others), and
+            its plan is taken unless the one found near costs at most ``robust_factor`` × its
+            time. Ranking the profiles again is not bounded (a fraction of the whole search,
+            and the time it saves is most often more than the wait). ``math.inf``: the whole
+            robust search whatever it costs.
     """
 
     tolerance: float = 5e-3
@@ -545,6 +490,7 @@ class Landing:
     max_corrections: int = 2
     max_correction_time: float = 10.0
     resolution: float | None = None
+    budget: float | None = None
 
     def __post_init__(self) -> None:
         if self.passive_weight is not None and not (
@@ -575,6 +521,11 @@ class Landing:
                 and self.resolution >= 0):
             raise InputError(f"Landing.resolution must be a non-negative number (rad) or None, "
                              f"got {self.resolution!r}")
+        if self.budget is not None and not (
+                isinstance(self.budget, (int, float)) and not isinstance(self.budget, bool)
+                and not np.isnan(self.budget) and self.budget > 0):
+            raise InputError(f"Landing.budget must be a positive wall time in s (math.inf: "
+                             f"unbounded) or None (the latency), got {self.budget!r}")
         for name in ("max_swing_c", "max_corrections"):
             v = getattr(self, name)
             if not (isinstance(v, int) and v >= 0):
@@ -589,6 +540,13 @@ SETTLE_TIME = 0.25
 #: The identification's passive row weight with exact angles, and with fitted ones.
 PASSIVE_WEIGHT = 100.0
 PASSIVE_WEIGHT_FITTED = 1.0
+
+#: The plan from a measured start at rest: the whole robust search's estimated cost, a
+#: multiple of the first search's wall time (near the plan's posture, the profiles kept) per
+#: profile pair it ranks (the plan's and its family's; 1 for the cycloid). Measured by
+#: ``benchmarks/bench_start_replan.py``, the whole searches (robust and nominal) against the
+#: first: 3.8 × with the cycloid, 16.6 × with bang-bang (7 pairs), 43 × with the trapezoid (17).
+WHOLE_COST = 2.5
 
 #: Kinds of :class:`Replan`.
 REPLAN_KINDS = ("before", "start", "identified", "swing c ahead", "swing c re-timed",
@@ -803,10 +761,7 @@ class LandingController:
                      else self._replan(theta, 0.0))
         safe, more = ((known[0], 0.0) if known is not None and known[1] else
                       self._replan(theta, 0.0, uncertainty=self.settings.uncertainty))
-        if safe is not None and (new is None or safe.search.worst_total
-                                 <= self.settings.robust_factor * new.durations.total):
-            new = safe
-        return new, wall + more
+        return self._safer(safe, new), wall + more
 
     def _before_motion(self) -> None:
         """With an uncertainty, the plan for it from the plan's start, made before the motion
@@ -829,47 +784,70 @@ class LandingController:
         if turning or p.kind != "exact":
             new, wall = self._replan(theta, rate if turning else 0.0)
         else:
-            # Near the plan made before, for what it was made for.
-            robust = cfg.uncertainty is not None and np.isfinite(p.search.worst_total)
-            new, wall = self._replan(theta, 0.0, near=p,
-                                     uncertainty=cfg.uncertainty if robust else None)
-            # replan fell back to the whole search (nothing passed in the window): not again.
-            # (None: that search found nothing either; near's own refusals cannot apply to
-            # an exact plan's posture with the fast search.)
-            whole = new is None or not new.search.near
-            known = (new, robust) if whole else None
-            worst = (lambda q: q.search.worst_total) if robust else (
-                lambda q: q.durations.total)
-            kept = (robust and r.a.size == 1
-                    and family_of((p.swing_a.profile, p.swing_b.profile)) is not None)
-            kept = kept and not whole
-            factor = cfg.near_factor if kept else cfg.robust_factor
-            if kept and not worst(new) <= factor * worst(p):
-                # Other profiles may be better there: the family's ranked again near it (the
-                # kept ones among them), the better of the two taken.
-                again, more = self._replan(theta, 0.0, near=p, uncertainty=cfg.uncertainty,
-                                           reprofile=True)
-                if again is None or not again.search.near:
-                    known = (again, True)  # it fell back to the whole robust search itself
-                if again is not None and worst(again) < worst(new):
-                    new = again
-                wall, factor = wall + more, cfg.robust_factor
-            if new is None or not worst(new) <= factor * worst(p):
-                # The time jumped there (a passage missed, an edge passed; the optimum may lie
-                # outside the window, or other profiles be better there: the robust search
-                # ranks the family's again): the whole search, unless replan ran it already.
-                if cfg.uncertainty is not None:
-                    new, more = self._robust(theta, known)
-                elif not whole:
-                    new, more = self._replan(theta, 0.0)
-                else:
-                    more = 0.0
-                wall += more
+            new, wall = self._from_rest(theta)
         self.replans.append(Replan(t, "start", wall, cfg.latency + new.durations.total
                                    if new is not None else np.inf, new is not None,
                                    cfg.latency))
         if new is not None:
             self._use(new, t + cfg.latency)
+
+    def _from_rest(self, theta: np.ndarray) -> tuple[Plan | None, float]:
+        """The plan from the measured start ``theta`` at rest (see ``Landing.start_tolerance``,
+        ``near_factor`` and ``budget``) and the wall time it took, s."""
+        import time
+
+        from .planner import _variants
+
+        r, cfg, p = self.robot, self.settings, self.inner.plan
+        began = time.perf_counter()
+        budget = cfg.latency if cfg.budget is None else cfg.budget
+        # Near the plan made before, for what it was made for.
+        robust = cfg.uncertainty is not None and np.isfinite(p.search.worst_total)
+        new, _ = self._replan(theta, 0.0, near=p, uncertainty=cfg.uncertainty if robust else None)
+        unit = time.perf_counter() - began  # the window's cost: the refinements' estimates
+        # replan fell back to the whole search (nothing passed in the window): not again.
+        # (None: that search found nothing either; near's own refusals cannot apply to an
+        # exact plan's posture with the fast search.)
+        whole = new is None or not new.search.near
+        known = (new, robust) if whole else None
+        worst = (lambda q: q.search.worst_total) if robust else (lambda q: q.durations.total)
+        family = (family_of((p.swing_a.profile, p.swing_b.profile))
+                  if robust and r.a.size == 1 else None)
+        pairs = 1 + len(_variants(family) or ())  # ranked by the whole robust search
+        kept = family is not None and not whole
+        factor = cfg.near_factor if kept else cfg.robust_factor
+        if kept and not worst(new) <= factor * worst(p):
+            # Other profiles may be better there: the family's ranked again near it (the
+            # kept ones among them), the better of the two taken.
+            again, _ = self._replan(theta, 0.0, near=p, uncertainty=cfg.uncertainty,
+                                    reprofile=True)
+            if again is None or not again.search.near:
+                known = (again, True)  # it fell back to the whole robust search itself
+            if again is not None and worst(again) < worst(new):
+                new = again
+            factor = cfg.robust_factor
+        if new is None or not worst(new) <= factor * worst(p):
+            # The time jumped there (a passage missed, an edge passed; the optimum may lie
+            # outside the window, or other profiles be better there: the robust search
+            # ranks the family's again): the whole search, unless replan ran it already.
+            if cfg.uncertainty is None:
+                if not whole:
+                    new, _ = self._replan(theta, 0.0)
+            elif known is not None and known[1] or (
+                    time.perf_counter() - began + WHOLE_COST * pairs * unit <= budget):
+                new, _ = self._robust(theta, known)
+            else:  # beyond the budget: the nominal whole search against the window's plan
+                nominal = known[0] if known is not None else self._replan(theta, 0.0)[0]
+                new = self._safer(new if robust else None, nominal)
+        return new, time.perf_counter() - began
+
+    def _safer(self, safe: Plan | None, nominal: Plan | None) -> Plan | None:
+        """The robust plan ``safe`` unless its worst case costs more than ``robust_factor`` ×
+        the ``nominal`` plan's time."""
+        if safe is not None and (nominal is None or safe.search.worst_total
+                                 <= self.settings.robust_factor * nominal.durations.total):
+            return safe
+        return nominal
 
     def _identified(self) -> tuple[Plan, float]:
         """The current model (identified from the swings so far) and the current plan on it:

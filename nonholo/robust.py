@@ -220,19 +220,16 @@ def robust_search(problem: Problem, options: SearchOptions, uncertainty: Uncerta
                   f"{options.steps_for(1)} at {node_step:.4g} rad splined to {fine.size} "
                   f"postures" + (f" × {len(pairs) ** 2} profile pairings" if variants else ""))
         feasible = int(np.isfinite(ranked.worst).sum())
-        best_found: tuple[float, Found | None] = (np.inf, None)
+        groups = []
         for (ga, gb), row in picks.items():
-            prof = (pairs[ga][0], pairs[gb][1])
             idx = np.unique(row)
-            cands = x0 + fine[idx][:, None]
             # Near a seed, the models besides the nominal one as ranked (their splines).
             others = None if near is None else [
                 (*(x[ga, 0, idx] for x in e[:3]), *(x[0, gb, idx] for x in e[3:6]),
                  e[6][ga, gb, idx]) for e in ends[1:]]
-            f = _finalists(problem, problems, cands, prof, method, size, feasible,
-                           float(np.min(ranked.worst)), others)
-            if f is not None and f[0] < best_found[0]:
-                best_found = f
+            groups.append((x0 + fine[idx][:, None], (pairs[ga][0], pairs[gb][1]), others))
+        best_found = _finalists_of(problem, problems, groups, method, size, feasible,
+                                   float(np.min(ranked.worst))) or (np.inf, None)
         if best_found[1] is None:
             raise NoPlanError(
                 f"no intermediate posture ({method}) can be joined to the goal on every model "
@@ -269,23 +266,46 @@ def _finalists(problem: Problem, problems: list[Problem], cands: np.ndarray,
     alone when the other models' ends at the candidates are given, ``others``: see
     :func:`_worst`): the best one's worst time and its answer (on the nominal model), or None
     where none can be joined."""
-    full = [p.ends_many([(cands, *profiles)], table=p is problem)[0]
-            for p in (problems[:1] if others is not None else problems)]
-    final = _worst(problem, [_tuple(e) for e in full] + (others or []))
-    i = int(np.argmin(final.worst))
-    if not np.isfinite(final.worst[i]):
-        return None
-    e = full[0]
-    conn = take(problem.connect(dataclasses.replace(
-        e, kappa_a_max=np.minimum(e.kappa_a_max, final.kappa_a))), i)
-    if not bool(conn.ok[0]):
-        return None
-    report = SearchReport(method=method, candidates=size, feasible=feasible,
-                          best_grid_total=ranked_best, refined_total=float(conn.total[0]),
-                          evaluations=sum(p.evaluations for p in problems),
-                          worst_total=float(final.worst[i]))
-    return float(final.worst[i]), Found(cands[i], conn, e.path_a.rows(slice(i, i + 1)),
-                                        e.path_b.rows(slice(i, i + 1)), profiles, report, cands)
+    return _finalists_of(problem, problems, [(cands, profiles, others)], method, size,
+                         feasible, ranked_best)
+
+
+def _finalists_of(problem: Problem, problems: list[Problem],
+                  groups: list[tuple[np.ndarray, tuple[Profile, Profile],
+                                     list[tuple[np.ndarray, ...]] | None]],
+                  method: str, size: int, feasible: int, ranked_best: float
+                  ) -> tuple[float, Found] | None:
+    """:func:`_finalists` of several groups (candidates, their profiles, the other models'
+    ends or None), every model's integrated in one batch: the best of them all."""
+    full: list[list[Ends | None]] = [[None] * len(groups) for _ in problems]
+    for m, p in enumerate(problems):
+        todo = [g for g, (_, _, others) in enumerate(groups) if m == 0 or others is None]
+        if todo:
+            got = p.ends_many([(groups[g][0], *groups[g][1]) for g in todo], table=p is problem)
+            for g, e in zip(todo, got):
+                full[m][g] = e
+    ranked = []  # each group's best: (worst time, group, index, its ranking)
+    for g, (cands, profiles, others) in enumerate(groups):
+        mine = [_tuple(full[0][g])] + (others if others is not None else
+                                       [_tuple(full[m][g]) for m in range(1, len(problems))])
+        final = _worst(problem, mine)
+        i = int(np.argmin(final.worst))
+        if np.isfinite(final.worst[i]):
+            ranked.append((float(final.worst[i]), g, i, final))
+    for worst, g, i, final in sorted(ranked, key=lambda x: (x[0], x[1])):
+        cands, profiles, _ = groups[g]
+        e = full[0][g]
+        conn = take(problem.connect(dataclasses.replace(
+            e, kappa_a_max=np.minimum(e.kappa_a_max, final.kappa_a))), i)
+        if not bool(conn.ok[0]):
+            continue
+        report = SearchReport(method=method, candidates=size, feasible=feasible,
+                              best_grid_total=ranked_best, refined_total=float(conn.total[0]),
+                              evaluations=sum(p.evaluations for p in problems),
+                              worst_total=worst)
+        return worst, Found(cands[i], conn, e.path_a.rows(slice(i, i + 1)),
+                            e.path_b.rows(slice(i, i + 1)), profiles, report, cands)
+    return None
 
 
 def worst_case(problem: Problem, found: Found, uncertainty: Uncertainty) -> float:

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import json
 
+import math
+
 import numpy as np
 import pytest
 
@@ -456,7 +458,7 @@ def test_a_jump_near_the_plan_made_before_or_optimised_profiles_take_the_whole_s
         return out
 
     def started(plan: nonholo.Plan, factor: float) -> LandingController:
-        ctrl = LandingController(plan)
+        ctrl = LandingController(plan, landing=Landing(budget=math.inf))  # every refinement
         before[:] = [ctrl.inner.plan]
         seen.clear()
         scale[0] = factor
@@ -549,7 +551,7 @@ def test_where_ranking_the_profiles_again_falls_back_its_whole_search_is_not_run
         return out
 
     plan = nonholo.plan(arm, [0, 0], (1.46, -0.93), optimize_profiles=True, scene=None)
-    ctrl = LandingController(plan)
+    ctrl = LandingController(plan, landing=Landing(budget=math.inf))
     before = ctrl.inner.plan
     assert np.isfinite(before.search.worst_total)
     assert not all(isinstance(sw.profile, Cycloid) for sw in (before.swing_a, before.swing_b))
@@ -557,3 +559,57 @@ def test_where_ranking_the_profiles_again_falls_back_its_whole_search_is_not_run
     ctrl.command(0.0, np.array([0.0, 0.05]), np.zeros(2))
     assert seen == [(True, True), ("again", True), (False, False)]
     assert ctrl.replans[-1].kind == "start" and ctrl.replans[-1].used
+
+
+def test_the_plan_from_a_measured_start_keeps_to_its_budget(arm, monkeypatch):
+    """With a budget nothing fits in, the whole robust search does not run: where the window
+    jumps beyond robust_factor × the plan's, the whole nominal search alone runs, and the
+    window's robust plan is kept unless it costs more than robust_factor × the nominal one's
+    time. Ranking the profiles again is not bounded."""
+    import dataclasses
+
+    import nonholo.planner as planner
+
+    replan, seen, scale = planner.replan, [], [1.0]
+
+    def jumpy(plan, start, **kw):  # noqa: ANN001, ANN202
+        out = replan(plan, start, **kw)
+        seen.append(("again" if kw.get("reprofile") else kw.get("near") is not None,
+                     kw.get("uncertainty") is not None))
+        if kw.get("near") is not None:
+            return dataclasses.replace(out, search=dataclasses.replace(
+                out.search, worst_total=scale[0] * out.search.worst_total))
+        return out
+
+    tight = Landing(budget=1e-6)
+    opt = nonholo.plan(arm, [0, 0], (1.46, -0.93), optimize_profiles=True, scene=None)
+    monkeypatch.setattr(planner, "replan", jumpy)
+
+    def started(factor: float) -> tuple[nonholo.Plan, nonholo.Plan]:
+        ctrl = LandingController(opt, landing=tight)
+        before = ctrl.inner.plan
+        assert np.isfinite(before.search.worst_total)
+        assert not all(isinstance(sw.profile, Cycloid)
+                       for sw in (before.swing_a, before.swing_b))
+        seen.clear()
+        scale[0] = factor
+        ctrl.command(0.0, np.array([0.0, 0.05]), np.zeros(2))
+        start = ctrl.inner.plan
+        assert ctrl.replans[-1].kind == "start" and ctrl.replans[-1].used
+        assert nonholo.check.passes(start.check) and start.start[arm.p] == pytest.approx(0.05)
+        return before, start
+
+    for factor, calls in ((1.2, [(True, True), ("again", True)]),
+                          (100.0, [(True, True), ("again", True), (False, False)])):
+        before, start = started(factor)
+        assert seen == calls, factor
+        if factor == 1.2:  # near the plan's posture, the profiles ranked again there
+            assert start.search.near and "profile pairings" in start.search.method
+        else:  # 100 × the nominal plan's time: the nominal plan
+            assert not start.search.near and not np.isfinite(start.search.worst_total)
+
+
+@pytest.mark.parametrize("budget", [0.0, -1.0, float("nan"), "fast", True])
+def test_a_budget_that_is_no_positive_wall_time_is_refused(budget):
+    with pytest.raises(nonholo.InputError, match="Landing.budget"):
+        Landing(budget=budget)

@@ -40,7 +40,7 @@ MORE_FINALISTS = 64
 MODES = ("fast", "grid")
 #: Where no Sobol candidate can be joined: the wider sets tried before refusing (count, seed
 #: offset).
-_WIDER = ((1024, 1), (1024, 2), (4096, 3))
+WIDER = ((1024, 1), (1024, 2), (4096, 3))
 
 
 def _positive_angle(name: str, value: object) -> float:
@@ -859,7 +859,7 @@ def search(problem: Problem, options: SearchOptions, family: type | None = None,
         # Before refusing, the whole search again on wider candidate sets (more points,
         # other scrambles): a refusal must not be one another seed or count would beat.
         tried = []
-        for count, s in _WIDER:
+        for count, s in WIDER:
             wider = dataclasses.replace(options, candidates=max(count, options.candidates),
                                         seed=options.seed + s)
             tried.append(f"{wider.candidates} candidates with seed {wider.seed}")

@@ -379,3 +379,33 @@ def test_retimed_holds_the_limits_or_says_which_it_passes(planar_2r):
     rest = nonholo.plan(planar_2r, [0.2, 0.3], [0.524, 1.571])
     with pytest.raises(nonholo.NoPlanError, match="at rest"):
         retimed(rest, 0.3)
+
+
+def test_where_the_sobol_set_has_no_pair_the_turning_search_tries_wider_sets(monkeypatch):
+    """Several active joints: a candidate set with no pair that can be joined is not the
+    answer; the whole search runs again on wider sets (as from rest) before refusing."""
+    import nonholo.turning as turning
+
+    arm = nonholo.load("planar_3r")
+    start = np.zeros(3)
+    start[arm.a] = [0.3, -0.2]
+    goal = np.array([1.0, 0.5, -0.6])
+    inner, sizes = turning._search_turning, []
+
+    def counted(problem, options, near=None):  # noqa: ANN001, ANN202
+        sizes.append(options.candidates)
+        if options.candidates < 1024:  # the default set: as if nothing could be joined
+            raise nonholo.NoPlanError("nothing joins")
+        return inner(problem, options, near)
+
+    monkeypatch.setattr(turning, "_search_turning", counted)
+    p = nonholo.plan(arm, start, goal, start_rate=0.6)
+    assert sizes[0] < 1024 and sizes[1] == 1024
+    assert "1024 postures" in p.search.method and nonholo.check.passes(p.check)
+    sim = simulate_open_loop(p, rtol=1e-12, atol=1e-12, torque_rate=16000.0)
+    assert np.abs(sim.q[-1] - p.goal_unwrapped).max() < 1e-4
+    # Nothing anywhere: refused, saying which sets were tried.
+    monkeypatch.setattr(turning, "_search_turning", lambda *a, **k: (_ for _ in ()).throw(
+        nonholo.NoPlanError("nothing joins")))
+    with pytest.raises(nonholo.NoPlanError, match="searched again with 1024 candidates"):
+        nonholo.plan(arm, start, goal, start_rate=0.6)

@@ -467,6 +467,73 @@ class Landing:
             time. Ranking the profiles again is not bounded (a fraction of the whole search,
             and the time it saves is most often more than the wait). ``math.inf``: the whole
             robust search whatever it costs.
+        latency: A re-plan's result is used this long after the state it starts from was
+            measured (s): the arm holds meanwhile, and a plan from the turning passive joint
+            starts from the angle predicted then. A re-plan whose computation takes longer
+            would arrive late (the simulation reports the wall times).
+        uncertainty: Model errors the plan from the start allows for
+            (:class:`~nonholo.robust.Uncertainty`, default every mass ±10 %): when the
+            controller is made (before the motion, from the plan's start at rest) the motion
+            is planned for the least worst-case time over them (the nominal plan where no
+            robust one exists), and so is a re-plan from a measured start. None: the plan
+            as it is, re-planned only from a start off it, for the least nominal time.
+        robust_factor: The robust plan is taken while its worst time over the uncertainty
+            is at most this multiple of the nominal plan's time.
+        identify: Identify the inertial parameters from the swings before Swing B
+            (:class:`~nonholo.identify.InertialFit`) and go on with the identified model.
+        passive_weight, ridge: The fit's settings (see :class:`~nonholo.identify.InertialFit`).
+            None: 100 with exact angles, 1 with a ``resolution`` (fitted angles' noise in a
+            heavily weighted passive row biases the fit towards zero inertia: a link's
+            first moment 25 % low at 100 on the paper's arm with a 16-bit encoder, 0.4 % at 1).
+        kappa_tolerance: Waiting for θ_pB is allowed while the κ_B it implies is within this
+            multiple of Swing B's bound (1: the limits hold).
+        limit_margin: The re-plans plan with every per-joint limit (acceleration, velocity,
+            jerk, torque) lowered by this fraction, so that the κ_B a measured rate asks for
+            after a re-planned swing stays within the true limits.
+        wait_margin: A new swing from the turning passive joint (Swing C) replaces the wait
+            only when it arrives at least this much earlier (s).
+        min_free: The re-plans' shortest free rotation (s), so that a model error left after
+            the identification does not make the arm miss the passage and wait a turn.
+        max_swing_c: Swings from the turning passive joint, at most.
+        lookahead: Swing C is planned ahead, this long (s) before the end of the time-based
+            swing before it (at the earliest half-way through the swing, so that the
+            identification has data), from the end state predicted on the identified model
+            (starting ``latency`` after the end, as a Swing C planned there would): the
+            re-plan then has that long and the latency to run while the arm moves (unless
+            the predicted wait is within half of ``wait_margin``). At the swing's end
+            it is **re-timed** to the measured state when it can be: with the active joints
+            at rest the passive joint keeps its rate, so it reaches the plan's start angle
+            at a time known at the measurement, and the plan scaled to the measured rate
+            (:meth:`~nonholo.results.Plan.scaled`, exact, its check scaled alike; the bounds
+            and the samples of its limits prepared with the plan made ahead,
+            :class:`~nonholo.check.Retiming`: under a millisecond) starts there, if that is
+            at least ``latency`` and at most ``latency`` + ``wait_margin`` later and the faster plan
+            (a passive joint faster than predicted) holds the limits. Otherwise it is taken
+            as it is when the measured passive angle and rate are within ``ahead_tolerance``
+            (rad, rad/s) of the prediction, and re-planned from the measured state beyond,
+            searching first near the plan made ahead (``replan(..., near=)``, a fraction of
+            the whole search's time). 0: Swing C is planned at the swing's end only.
+        ahead_tolerance: See ``lookahead``.
+        ahead_slack: The Swing C planned ahead starts this much later (s) than a plan made
+            at the swing's end would (``latency`` after it), so that it can be re-timed
+            when the passive joint runs a little ahead of its prediction.
+        max_corrections: Corrective motions after Swing B (the arm not landed), at most ...
+        max_correction_time: ... each at most this long, s.
+        resolution: Resolution of the angle measurements, rad (an encoder's step). With
+            r > 0 the loop does not trust measured rates (differenced quantised angles are
+            off by up to r / period): it fits the measured angles (:mod:`nonholo.estimate`)
+            over a window W sized for a rate deviation of ``0.1 × rate_tolerance``. Its
+            decisions at a swing's end wait W into the free rotation and take the passive
+            state from a line through it (at most ``latency`` into it); the free rotation
+            and a re-plan's wait take the passive joint's state from such lines, the landed
+            check after Swing B a line through the last W; the swings run on the
+            controller's own α-β observer (:class:`~nonholo.estimate.Observer`, on its
+            identified model, from the first sample's measured rates); the prediction of a
+            swing's end and the identification take centred quintic fits (half-width
+            max(1.5 W, 50 ms), that late). Angles continuous (not wrapped). Needs the
+            control period (``command(..., hold=period)``). None: the simulation's encoder
+            resolution (:func:`~nonholo.simulate.simulate`), 0 elsewhere; 0: the measured
+            rates as they come.
     """
 
     tolerance: float = 5e-3

@@ -66,7 +66,7 @@ class Case:
                ) -> tuple[float, float, bool]:
         """(worst time, wall, whether the plan is the nominal one) of what the controller
         picks with the wall-time ``budget``, by its rule (``_from_rest``)."""
-        from nonholo.feedback import WHOLE_COST
+        from nonholo.feedback import WHOLE_BASE, WHOLE_COST
 
         unit = self.wall["kept"]
         got, wall = self.worst["kept"], unit
@@ -78,7 +78,7 @@ class Case:
             if not self.windowed["again"]:  # ... or ranking again did: the nominal one left
                 whole, known = self.wall["nominal"], True
         if not got <= robust * self.plan:
-            if known or wall + WHOLE_COST * self.pairs * unit <= budget:
+            if known or wall + (WHOLE_BASE + WHOLE_COST * self.pairs) * unit <= budget:
                 return self.worst["whole"], wall + whole, False
             wall += self.wall["nominal"]  # the whole nominal search against the window's
             if got <= robust * self.nominal:

@@ -459,14 +459,15 @@ class Landing:
         budget: The wall time (s) the plan from a measured start at rest may take (None:
             ``latency``, when the loop needs it; the arm waits at rest for any longer). The
             whole robust search runs where the time spent so far and its estimate
-            (:data:`WHOLE_COST`) fit in it. Where it does not, and the plan found near the
-            plan's posture is beyond ``robust_factor`` × the plan's (or there is none), the
-            whole nominal search runs instead (the plan's profiles kept; about a third of the
-            robust one's time with the cycloid on the paper's arm, less with others), and
-            its plan is taken unless the one found near costs at most ``robust_factor`` × its
-            time. Ranking the profiles again is not bounded (a fraction of the whole search,
-            and the time it saves is most often more than the wait). ``math.inf``: the whole
-            robust search whatever it costs.
+            (:data:`WHOLE_BASE`, :data:`WHOLE_COST`) fit in it. Where it does not, and the
+            plan found near the plan's posture is beyond ``robust_factor`` × the plan's (or
+            there is none), the whole nominal search runs instead (the plan's profiles kept;
+            about a third of the robust one's time with the cycloid on the paper's arm, less
+            with others), and its plan is taken unless the one found near costs at most
+            ``robust_factor`` × its time (a nominal plan found near: the shorter of the two).
+            Ranking the profiles again is not bounded (a fraction of the whole search, and the
+            time it saves is most often more than the wait). ``math.inf``: the whole robust
+            search whatever it costs.
         latency: A re-plan's result is used this long after the state it starts from was
             measured (s): the arm holds meanwhile, and a plan from the turning passive joint
             starts from the angle predicted then. A re-plan whose computation takes longer
@@ -608,12 +609,13 @@ SETTLE_TIME = 0.25
 PASSIVE_WEIGHT = 100.0
 PASSIVE_WEIGHT_FITTED = 1.0
 
-#: The plan from a measured start at rest: the whole robust search's estimated cost, a
-#: multiple of the first search's wall time (near the plan's posture, the profiles kept) per
-#: profile pair it ranks (the plan's and its family's; 1 for the cycloid). Measured by
-#: ``benchmarks/bench_start_replan.py``, the whole searches (robust and nominal) against the
-#: first: 3.8 × with the cycloid, 16.6 × with bang-bang (7 pairs), 43 × with the trapezoid (17).
-WHOLE_COST = 2.5
+#: The plan from a measured start at rest: the whole searches' estimated cost (robust and
+#: nominal), as multiples of the first search's wall time (near the plan's posture, the
+#: profiles kept): WHOLE_BASE + WHOLE_COST × the profile pairs the robust one ranks (the
+#: plan's and its family's: 1 for the cycloid, 7 bang-bang, 17 trapezoid). Measured by
+#: ``benchmarks/bench_start_replan.py``: 3.8 ×, 16.6 × and 43 ×.
+WHOLE_BASE = 1.5
+WHOLE_COST = 2.2
 
 #: Kinds of :class:`Replan`.
 REPLAN_KINDS = ("before", "start", "identified", "swing c ahead", "swing c re-timed",
@@ -675,6 +677,13 @@ def _law(plan: Plan) -> str:
     exact plan; feed-forward with the active joints servoed along a polished motion (no
     swings), whose end the corrections take from."""
     return "feedback" if plan.kind == "exact" else "feedforward"
+
+
+def _shorter(a: Plan | None, b: Plan | None) -> Plan | None:
+    """The plan of the two with the shorter (nominal) time; the other where one is None."""
+    if a is None or b is None:
+        return a if b is None else b
+    return a if a.durations.total <= b.durations.total else b
 
 
 class LandingController:
@@ -774,6 +783,12 @@ class LandingController:
     def finished(self) -> bool:
         """Landed (or out of corrections): the controller only holds the goal."""
         return self.done
+
+    @property
+    def motion(self) -> tuple[float, Plan]:
+        """When the plan the controller goes on with starts (s, controller time), and that
+        plan."""
+        return self.t0, self.inner.plan
 
     def _options(self) -> Any:
         from .search import SearchOptions
@@ -878,10 +893,9 @@ class LandingController:
         whole = new is None or not new.search.near
         known = (new, robust) if whole else None
         worst = (lambda q: q.search.worst_total) if robust else (lambda q: q.durations.total)
-        family = (family_of((p.swing_a.profile, p.swing_b.profile))
-                  if robust and r.a.size == 1 else None)
+        family = family_of((p.swing_a.profile, p.swing_b.profile)) if r.a.size == 1 else None
         pairs = 1 + len(_variants(family) or ())  # ranked by the whole robust search
-        kept = family is not None and not whole
+        kept = robust and family is not None and not whole
         factor = cfg.near_factor if kept else cfg.robust_factor
         if kept and not worst(new) <= factor * worst(p):
             # Other profiles may be better there: the family's ranked again near it (the
@@ -897,15 +911,16 @@ class LandingController:
             # The time jumped there (a passage missed, an edge passed; the optimum may lie
             # outside the window, or other profiles be better there: the robust search
             # ranks the family's again): the whole search, unless replan ran it already.
+            cost = WHOLE_BASE + WHOLE_COST * pairs  # the robust and nominal whole searches
             if cfg.uncertainty is None:
                 if not whole:
-                    new, _ = self._replan(theta, 0.0)
+                    new = _shorter(new, self._replan(theta, 0.0)[0])
             elif known is not None and known[1] or (
-                    time.perf_counter() - began + WHOLE_COST * pairs * unit <= budget):
+                    time.perf_counter() - began + cost * unit <= budget):
                 new, _ = self._robust(theta, known)
             else:  # beyond the budget: the nominal whole search against the window's plan
                 nominal = known[0] if known is not None else self._replan(theta, 0.0)[0]
-                new = self._safer(new if robust else None, nominal)
+                new = self._safer(new, nominal) if robust else _shorter(new, nominal)
         return new, time.perf_counter() - began
 
     def _safer(self, safe: Plan | None, nominal: Plan | None) -> Plan | None:

@@ -172,7 +172,9 @@ def simulate(
             angles).
         period: Control period, s (zero-order hold), 1 kHz by default.
         settle: Time simulated after the controller finished, s.
-        max_time: Stop here at the latest (default: 3× the plan's total + 5 s).
+        max_time: Stop here at the latest (default: 3× the plan's total + 5 s; with the
+            landing controller, also at least as long after the start of each plan it goes
+            on with, a corrective motion among them).
         seed: Seed of the noise.
     """
     if not period > 0:
@@ -207,6 +209,7 @@ def simulate(
         theta, dtheta = plan.start.astype(float).copy(), plan.start_velocity.copy()
         horizon = plan.durations.total
     theta[p] += passive_error
+    extend = max_time is None and isinstance(ctrl, LandingController)
     if max_time is None:
         max_time = 3.0 * horizon + 5.0
 
@@ -260,6 +263,9 @@ def simulate(
         rows_phase.append(int(ctrl.phase))
         if ctrl.finished and finished_at is None:
             finished_at = t
+        if extend:  # each plan the controller goes on with gets the plan's own allowance
+            t0, now = ctrl.motion
+            max_time = max(max_time, t0 + 3.0 * now.durations.total + 5.0)
         if (finished_at is not None and t >= finished_at + settle) or t >= max_time:
             break
         # RK4 over one control period with the torque held (zero-order hold), two substeps

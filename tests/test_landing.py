@@ -613,3 +613,60 @@ def test_the_plan_from_a_measured_start_keeps_to_its_budget(arm, monkeypatch):
 def test_a_budget_that_is_no_positive_wall_time_is_refused(budget):
     with pytest.raises(nonholo.InputError, match="Landing.budget"):
         Landing(budget=budget)
+
+
+def test_a_nominal_plan_made_before_is_refined_within_the_budget_too(arm, monkeypatch):
+    """The plan made before is the nominal one (its robust one too slow): where the window's
+    plan from the measured start jumps, a tight budget runs the whole nominal search alone
+    (not the robust one) and takes the shorter of the two; where that finds nothing, the
+    window's plan."""
+    import dataclasses
+
+    import nonholo.planner as planner
+    from nonholo.results import Durations
+
+    replan, seen, whole_fails = planner.replan, [], [False]
+
+    def jumpy(plan, start, **kw):  # noqa: ANN001, ANN202
+        seen.append((kw.get("near") is not None, kw.get("uncertainty") is not None))
+        if kw.get("near") is None and whole_fails[0]:
+            raise nonholo.NoPlanError("nothing anywhere")
+        out = replan(plan, start, **kw)
+        if kw.get("near") is not None:  # 100 × slower: beyond robust_factor
+            d = out.durations
+            return dataclasses.replace(out, durations=Durations(
+                100 * d.swing_a, 100 * d.free, 100 * d.swing_b))
+        return out
+
+    tight = Landing(budget=1e-6, robust_factor=1.0)  # the robust plan never taken
+    plan = nonholo.plan(arm, [0, 0], (1.46, -0.93), scene=None)
+    for fails in (False, True):
+        ctrl = LandingController(plan, landing=tight)
+        assert not np.isfinite(ctrl.inner.plan.search.worst_total)  # nominal
+        monkeypatch.setattr(planner, "replan", jumpy)
+        seen.clear()
+        whole_fails[0] = fails
+        ctrl.command(0.0, np.array([0.0, 0.05]), np.zeros(2))
+        monkeypatch.setattr(planner, "replan", replan)
+        assert seen == [(True, False), (False, False)], fails
+        start = ctrl.inner.plan
+        assert ctrl.replans[-1].kind == "start" and ctrl.replans[-1].used
+        assert start.search.near == fails  # the whole search's plan, or the window's
+        assert start.start[arm.p] == pytest.approx(0.05)
+
+
+def test_the_simulation_runs_long_enough_for_each_plan_the_controller_goes_on_with(
+        arm, monkeypatch):
+    """By default the simulation allows 3 × the plan's total + 5 s, and with the landing
+    controller as long again after the start of each plan it goes on with (a long
+    corrective motion is not cut off); a max_time given is kept."""
+    plan = nonholo.plan(arm, [0, 0], (0.524, 1.571), scene=None)
+    total = plan.durations.total
+    # A controller that never finishes, its motion said to start 2 s in.
+    monkeypatch.setattr(LandingController, "finished", property(lambda self: False))
+    monkeypatch.setattr(LandingController, "motion", property(lambda self: (2.0, plan)))
+    t_end = simulate(plan).samples.t[-1]
+    assert t_end == pytest.approx(2.0 + 3.0 * total + 5.0, abs=2e-3)
+    assert simulate(plan, max_time=1.0).samples.t[-1] == pytest.approx(1.0, abs=2e-3)
+    t_end = simulate(plan, "feedback").samples.t[-1]  # Sec. 4: the plan's allowance alone
+    assert t_end <= 3.0 * total + 5.0 + 2e-3

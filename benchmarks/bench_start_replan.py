@@ -8,18 +8,20 @@ plan from the plan's start is the robust one it made when it was made; from the 
 it tries, in this order:
 
 - *kept*: the window of ±0.1 rad about that plan's posture, its profiles kept
-  (``replan(..., near=plan, uncertainty=...)``);
+  (``replan(..., near=plan, uncertainty=..., fallback=False)``: the window alone);
 - *ranked again*: where a plan with optimised profiles costs more than ``Landing.near_factor``
   (1.05) × the plan's worst time there, the same window with the family's profiles ranked
   again (``reprofile=True``);
-- *whole*: beyond ``Landing.robust_factor`` (1.5) ×, the whole search (robust, and the
-  nominal one, whose plan it takes where the robust one costs more than 1.5 × its time).
+- *whole*: where nothing passes in the window or beyond ``Landing.robust_factor`` (1.5) ×,
+  the whole search (robust, and the nominal one, whose plan it takes where the robust one
+  costs more than 1.5 × its time), or the nominal one alone where the robust one does not
+  fit in ``Landing.budget``.
 
-Here each of the three runs on every case, whatever the controller would pick, so their wall
-times and worst times compare (and the nominal whole search alone, timed for the pick where
-ranking again fell back to the robust whole search itself). Cases: the 56 goals of the Fig. 4 grid (as
-bench_closed_loop.py), passive start errors of +0.05 and −0.05 rad; cycloid and optimised
-bang-bang plans, and optimised trapezoid plans (peak jerk 200 rad/s³) on 20 goals.
+Here each way runs on every case, whatever the controller would pick, so their wall times
+and worst times compare (and the nominal whole search alone, timed for the pick). Cases: the
+56 goals of the Fig. 4 grid (as bench_closed_loop.py), passive start errors of +0.05 and
+−0.05 rad; cycloid and optimised bang-bang plans, and optimised trapezoid plans (peak jerk
+200 rad/s³) on 20 goals.
 
 Printed per family: the median and worst wall time of each way, their ratio to the whole
 search's median, how many cases the kept profiles cost more than 1.05 × the plan's worst time,
@@ -51,15 +53,15 @@ class Case:
     error: float
     plan: float  # the robust plan's worst time from the plan's start, s
     optimised: bool  # the robust plan keeps optimised profiles (not two cycloids)
-    windowed: dict[str, bool]  # way -> its plan is from the window (not replan's fall-back)
     worst: dict[str, float]  # way -> worst time of its plan (inf: none), s
     wall: dict[str, float]  # way -> wall time, s
     nominal: float  # the time of the whole nominal search's plan (inf: none), s
     pairs: int  # the profile pairs ranked again (1: the cycloid alone)
 
     def far(self, near: float) -> bool:
-        """The kept profiles cost more than ``near`` × the plan's worst time."""
-        return (self.optimised and self.windowed["kept"]
+        """The kept profiles (found in the window) cost more than ``near`` × the plan's
+        worst time."""
+        return (self.optimised and np.isfinite(self.worst["kept"])
                 and not self.worst["kept"] <= near * self.plan)
 
     def picked(self, near: float, robust: float, budget: float = np.inf
@@ -70,16 +72,11 @@ class Case:
 
         unit = self.wall["kept"]
         got, wall = self.worst["kept"], unit
-        if not self.windowed["kept"]:  # the kept way fell back to the whole search itself
-            return got, wall, False
-        whole, known = self.wall["whole"], False
         if self.far(near):
             got, wall = min(got, self.worst["again"]), wall + self.wall["again"]
-            if not self.windowed["again"]:  # ... or ranking again did: the nominal one left
-                whole, known = self.wall["nominal"], True
         if not got <= robust * self.plan:
-            if known or wall + (WHOLE_BASE + WHOLE_COST * self.pairs) * unit <= budget:
-                return self.worst["whole"], wall + whole, False
+            if wall + (WHOLE_BASE + WHOLE_COST * self.pairs) * unit <= budget:
+                return self.worst["whole"], wall + self.wall["whole"], False
             wall += self.wall["nominal"]  # the whole nominal search against the window's
             if got <= robust * self.nominal:
                 return got, wall, False
@@ -114,13 +111,13 @@ def _job(args: tuple) -> list[Case]:
     for err in ERRORS:
         theta = p.start.copy()
         theta[arm.p] += err
-        ways = {"kept": lambda: ctl._replan(theta, 0.0, near=p, uncertainty=u)}
+        ways = {"kept": lambda: ctl._replan(theta, 0.0, near=p, uncertainty=u, fallback=False)}
         if family != "cycloid":
             ways["again"] = lambda: ctl._replan(theta, 0.0, near=p, uncertainty=u,
-                                                reprofile=True)
+                                                reprofile=True, fallback=False)
         ways["whole"] = lambda: ctl._robust(theta)
         ways["nominal"] = lambda: ctl._replan(theta, 0.0)
-        worst, wall, windowed, nominal = {}, {}, {}, np.inf
+        worst, wall, nominal = {}, {}, np.inf
         for name, way in ways.items():
             t0 = time.perf_counter()
             new, _ = way()
@@ -130,9 +127,8 @@ def _job(args: tuple) -> list[Case]:
             if new is not None and not np.isfinite(new.search.worst_total):
                 new = None  # the whole search's nominal plan: no worst time to compare
             worst[name] = np.inf if new is None else new.search.worst_total
-            windowed[name] = new is not None and new.search.near
         out.append(Case(family, tuple(goal), err, float(p.search.worst_total), optimised,
-                        windowed, worst, wall, nominal, pairs))
+                        worst, wall, nominal, pairs))
     return out
 
 
@@ -169,8 +165,8 @@ def _table(cases: list[Case]) -> None:
         far = np.array([c.far(near) for c in cs])
         print(f"{family}: {len(cs)} cases, {sum(c.optimised for c in cs)} with optimised "
               f"robust profiles; the profiles kept > {near} x the plan's worst time in "
-              f"{int(far.sum())}; replan fell back to the whole search in "
-              f"{sum(not c.windowed['kept'] for c in cs)}; the whole search's plan nominal in "
+              f"{int(far.sum())}; nothing passed in the window in "
+              f"{sum(not np.isfinite(c.worst['kept']) for c in cs)}; the whole search's plan nominal in "
               f"{int((~np.isfinite(whole)).sum())}")
         print(f"  {'way':<8}{'median':>11}{'worst':>11}{'ratio':>7}{'within 1 % of whole':>21}"
               f"{f'of the >{near}x':>14}")

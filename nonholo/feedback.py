@@ -798,12 +798,13 @@ class LandingController:
     def _replan(self, theta: np.ndarray, rate: float, active: np.ndarray | None = None,
                 goal: np.ndarray | None = None, uncertainty: Uncertainty | None = None,
                 latency: float | None = None, near: Plan | None = None,
-                reprofile: bool = False) -> tuple[Plan | None, float]:
+                reprofile: bool = False, fallback: bool = True) -> tuple[Plan | None, float]:
         """A plan of the current request on the current model from the measured ``theta``
         with the active joints at ``active`` (default as measured) and the passive joint
         turning at ``rate``, from the angle it will have when the plan starts (``latency``
         later, default the setting's), searched first near the plan ``near`` (one from a
-        nearby state, see :func:`~nonholo.planner.replan`; ``reprofile`` as there);
+        nearby state, see :func:`~nonholo.planner.replan`; ``reprofile`` and ``fallback`` as
+        there);
         (None, wall) when there is none."""
         import time
 
@@ -819,7 +820,8 @@ class LandingController:
                          search_options=self._options(), uncertainty=uncertainty,
                          constraints=self.plan.constraints.tightened(
                              self.settings.limit_margin, self.robot),
-                         near=near, sensitivity=False, reprofile=reprofile)
+                         near=near, sensitivity=False, reprofile=reprofile,
+                         fallback=fallback)
         except (NoPlanError, InputError):
             new = None
         return new, time.perf_counter() - began
@@ -832,17 +834,12 @@ class LandingController:
 
     # ---------------------------------------------------------------- decisions
 
-    def _robust(self, theta: np.ndarray, known: tuple[Plan | None, bool] | None = None
-                ) -> tuple[Plan | None, float]:
+    def _robust(self, theta: np.ndarray) -> tuple[Plan | None, float]:
         """From ``theta`` at rest: the plan for the uncertainty, unless its worst case costs
         more than ``robust_factor`` × the nominal plan's time (then the nominal one, and
-        Swing C if the arm misses); (None, wall) when there is neither. ``known``: one of the
-        two whole searches made already (its plan or None, and whether it is the robust one),
-        not made again (its wall counted where it was made)."""
-        new, wall = ((known[0], 0.0) if known is not None and not known[1]
-                     else self._replan(theta, 0.0))
-        safe, more = ((known[0], 0.0) if known is not None and known[1] else
-                      self._replan(theta, 0.0, uncertainty=self.settings.uncertainty))
+        Swing C if the arm misses); (None, wall) when there is neither."""
+        new, wall = self._replan(theta, 0.0)
+        safe, more = self._replan(theta, 0.0, uncertainty=self.settings.uncertainty)
         return self._safer(safe, new), wall + more
 
     def _before_motion(self) -> None:
@@ -883,43 +880,36 @@ class LandingController:
         r, cfg, p = self.robot, self.settings, self.inner.plan
         began = time.perf_counter()
         budget = cfg.latency if cfg.budget is None else cfg.budget
-        # Near the plan made before, for what it was made for.
+        # Near the plan made before, for what it was made for (the window alone: where
+        # nothing passes there, the whole searches below, within the budget).
         robust = cfg.uncertainty is not None and np.isfinite(p.search.worst_total)
-        new, _ = self._replan(theta, 0.0, near=p, uncertainty=cfg.uncertainty if robust else None)
-        unit = time.perf_counter() - began  # the window's cost: the refinements' estimates
-        # replan fell back to the whole search (nothing passed in the window): not again.
-        # (None: that search found nothing either; near's own refusals cannot apply to an
-        # exact plan's posture with the fast search.)
-        whole = new is None or not new.search.near
-        known = (new, robust) if whole else None
+        new, _ = self._replan(theta, 0.0, near=p, uncertainty=cfg.uncertainty if robust else None,
+                              fallback=False)
+        unit = time.perf_counter() - began  # the window's cost: the whole searches' estimate
         worst = (lambda q: q.search.worst_total) if robust else (lambda q: q.durations.total)
         family = family_of((p.swing_a.profile, p.swing_b.profile)) if r.a.size == 1 else None
         pairs = 1 + len(_variants(family) or ())  # ranked by the whole robust search
-        kept = robust and family is not None and not whole
+        kept = robust and family is not None and new is not None
         factor = cfg.near_factor if kept else cfg.robust_factor
         if kept and not worst(new) <= factor * worst(p):
             # Other profiles may be better there: the family's ranked again near it (the
             # kept ones among them), the better of the two taken.
             again, _ = self._replan(theta, 0.0, near=p, uncertainty=cfg.uncertainty,
-                                    reprofile=True)
-            if again is None or not again.search.near:
-                known = (again, True)  # it fell back to the whole robust search itself
+                                    reprofile=True, fallback=False)
             if again is not None and worst(again) < worst(new):
                 new = again
             factor = cfg.robust_factor
         if new is None or not worst(new) <= factor * worst(p):
-            # The time jumped there (a passage missed, an edge passed; the optimum may lie
-            # outside the window, or other profiles be better there: the robust search
-            # ranks the family's again): the whole search, unless replan ran it already.
+            # Nothing passes there, or the time jumped (a passage missed, an edge passed; the
+            # optimum may lie outside the window, or other profiles be better there: the
+            # robust search ranks the family's again): the whole search.
             cost = WHOLE_BASE + WHOLE_COST * pairs  # the robust and nominal whole searches
             if cfg.uncertainty is None:
-                if not whole:
-                    new = _shorter(new, self._replan(theta, 0.0)[0])
-            elif known is not None and known[1] or (
-                    time.perf_counter() - began + cost * unit <= budget):
-                new, _ = self._robust(theta, known)
+                new = _shorter(new, self._replan(theta, 0.0)[0])
+            elif time.perf_counter() - began + cost * unit <= budget:
+                new = self._robust(theta)[0]
             else:  # beyond the budget: the nominal whole search against the window's plan
-                nominal = known[0] if known is not None else self._replan(theta, 0.0)[0]
+                nominal = self._replan(theta, 0.0)[0]
                 new = self._safer(new, nominal) if robust else _shorter(new, nominal)
         return new, time.perf_counter() - began
 

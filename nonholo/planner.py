@@ -347,7 +347,7 @@ def replan(plan: Plan, start: Any, *, start_rate: float = 0.0,
            search_options: SearchOptions | None = None, verify: bool = True,
            replay_rate: float = 1000.0, uncertainty: Uncertainty | None = None,
            constraints: ConstraintSet | None = None, near: Plan | None = None,
-           sensitivity: bool = True, reprofile: bool = False) -> Plan:
+           sensitivity: bool = True, reprofile: bool = False, fallback: bool = True) -> Plan:
     """The same request as ``plan`` (its constraints, profiles and integrator) from another
     start, possibly with the passive joint turning (``start_rate``, rad/s), on another model
     of the arm (``robot``, e.g. an identified one; default the plan's) or to another goal.
@@ -368,7 +368,9 @@ def replan(plan: Plan, start: Any, *, start_rate: float = 0.0,
     range: several times the window's cost, a fraction of the whole search's. Where nothing
     passes in the window, the whole search it falls back to ranks them too (the robust whole
     search ranks the family in any case). A plan with cycloids alone has no family: the same
-    as without ``reprofile``."""
+    as without ``reprofile``. ``fallback=False``: with ``near`` from rest, where nothing
+    passes in the window, its :class:`~nonholo.errors.NoPlanError` is raised instead of the
+    whole search running (for a caller that bounds its own time)."""
     options = search_options if search_options is not None else SearchOptions()
     problem = _request(plan, start, robot, goal, options, constraints)
     cons = problem.constraints
@@ -384,6 +386,8 @@ def replan(plan: Plan, start: Any, *, start_rate: float = 0.0,
         raise InputError("near seeds a search from rest with the fast search and an exact "
                          "plan's posture, or one from a turning start (give a start_rate); "
                          "leave it out")
+    if not isinstance(fallback, bool):
+        raise InputError(f"fallback must be True or False, got {fallback!r}")
     if reprofile and (near is None or start_rate or problem.robot.a.size != 1):
         raise InputError("reprofile ranks the profiles again near a seed from rest with one "
                          "active joint: give near= and no start_rate, or leave it out")
@@ -408,6 +412,8 @@ def replan(plan: Plan, start: Any, *, start_rate: float = 0.0,
         try:
             return planned(near.intermediate)
         except NoPlanError as err:
+            if not fallback:
+                raise
             log.info("no plan near the seed (%s): the whole search", err)
     return planned(None)
 

@@ -493,72 +493,62 @@ def test_a_jump_near_the_plan_made_before_or_optimised_profiles_take_the_whole_s
     assert "near a seed" not in ctrl.inner.plan.search.method
 
 
-def test_where_nothing_passes_near_the_plan_its_whole_search_is_not_run_again(
+def test_where_nothing_passes_near_the_plan_the_controller_runs_the_whole_search_once(
         arm, monkeypatch):
-    """replan(near=) falls back to the whole search where nothing in the window passes: the
-    controller takes that search's answer as the whole search's (no profiles ranked again in
-    the window, the robust whole search not run twice); only the nominal one is added where
-    the robust plan costs more than robust_factor × the plan's."""
-    import dataclasses
-
-    import nonholo.planner as planner
-
-    replan, seen, scale = planner.replan, [], [1.0]
-
-    def fails_near(plan, start, **kw):  # noqa: ANN001, ANN202 - the window finds nothing
-        near = kw.pop("near", None)
-        seen.append((near is not None, kw.get("uncertainty") is not None))
-        out = replan(plan, start, **kw)
-        if near is not None:
-            return dataclasses.replace(out, search=dataclasses.replace(
-                out.search, worst_total=scale[0] * out.search.worst_total))
-        return out
-
-    monkeypatch.setattr(planner, "replan", fails_near)
-    for optimise in (False, True):
-        plan = nonholo.plan(arm, [0, 0], (1.46, -0.93), optimize_profiles=optimise,
-                            scene=None)
-        for factor, calls in ((1.2, [(True, True)]), (100.0, [(True, True), (False, False)])):
-            ctrl = LandingController(plan)
-            assert np.isfinite(ctrl.inner.plan.search.worst_total)  # the robust plan
-            seen.clear()
-            scale[0] = factor
-            ctrl.command(0.0, np.array([0.0, 0.05]), np.zeros(2))
-            assert seen == calls, (optimise, factor)
-            assert ctrl.replans[-1].kind == "start" and ctrl.replans[-1].used
-            assert not ctrl.inner.plan.search.near
-
-
-def test_where_ranking_the_profiles_again_falls_back_its_whole_search_is_not_run_again(
-        arm, monkeypatch):
-    """The window with the optimised profiles kept passes but costs over robust_factor ×
-    the plan's; ranking them again finds nothing in the window, so replan runs the whole
-    robust search itself: the controller adds only the nominal search to it."""
-    import dataclasses
-
+    """The window's search is asked not to fall back by itself (fallback=False): where nothing
+    passes there, the controller runs the whole searches, each once, within its budget (the
+    nominal one alone where the robust one does not fit; both without a budget)."""
     import nonholo.planner as planner
 
     replan, seen = planner.replan, []
 
-    def windows(plan, start, **kw):  # noqa: ANN001, ANN202
-        again = kw.pop("reprofile", False)
-        near = kw.pop("near", None) if again else kw.get("near")
-        seen.append(("again" if again else near is not None, kw.get("uncertainty") is not None))
-        out = replan(plan, start, **kw)
-        if near is not None or again:
-            return dataclasses.replace(out, search=dataclasses.replace(
-                out.search, worst_total=(100.0 if again else 2.0) * out.search.worst_total))
-        return out
+    def empty_window(plan, start, **kw):  # noqa: ANN001, ANN202
+        seen.append(("again" if kw.get("reprofile") else kw.get("near") is not None,
+                     kw.get("uncertainty") is not None, kw.get("fallback", True)))
+        if kw.get("near") is not None:
+            raise nonholo.NoPlanError("nothing in the window")
+        return replan(plan, start, **kw)
 
-    plan = nonholo.plan(arm, [0, 0], (1.46, -0.93), optimize_profiles=True, scene=None)
-    ctrl = LandingController(plan, landing=Landing(budget=math.inf))
-    before = ctrl.inner.plan
-    assert np.isfinite(before.search.worst_total)
-    assert not all(isinstance(sw.profile, Cycloid) for sw in (before.swing_a, before.swing_b))
-    monkeypatch.setattr(planner, "replan", windows)
-    ctrl.command(0.0, np.array([0.0, 0.05]), np.zeros(2))
-    assert seen == [(True, True), ("again", True), (False, False)]
-    assert ctrl.replans[-1].kind == "start" and ctrl.replans[-1].used
+    for optimise in (False, True):
+        plan = nonholo.plan(arm, [0, 0], (1.46, -0.93), optimize_profiles=optimise,
+                            scene=None)
+        for budget, calls in ((1e-6, [(True, True, False), (False, False, True)]),
+                              (math.inf, [(True, True, False), (False, False, True),
+                                          (False, True, True)])):
+            ctrl = LandingController(plan, landing=Landing(budget=budget))
+            assert np.isfinite(ctrl.inner.plan.search.worst_total)  # the robust plan
+            monkeypatch.setattr(planner, "replan", empty_window)
+            seen.clear()
+            ctrl.command(0.0, np.array([0.0, 0.05]), np.zeros(2))
+            monkeypatch.setattr(planner, "replan", replan)
+            assert seen == calls, (optimise, budget)
+            assert ctrl.replans[-1].kind == "start" and ctrl.replans[-1].used
+            assert not ctrl.inner.plan.search.near
+            assert nonholo.check.passes(ctrl.inner.plan.check)
+
+
+def test_replan_without_fallback_raises_where_nothing_passes_near_the_seed(arm, monkeypatch):
+    """replan(near=, fallback=False): the window's refusal, not the whole search."""
+    import nonholo.planner as planner
+
+    plan = nonholo.plan(arm, [0, 0], (1.46, -0.93), scene=None)
+    search, calls = planner.search, []
+
+    def window_fails(problem, options, family=None, near=None):  # noqa: ANN001, ANN202
+        calls.append(near is not None)
+        if near is not None:
+            raise nonholo.NoPlanError("nothing in the window")
+        return search(problem, options, family, near=near)
+
+    monkeypatch.setattr(planner, "search", window_fails)
+    with pytest.raises(nonholo.NoPlanError, match="nothing in the window"):
+        nonholo.replan(plan, [0.0, 0.05], near=plan, fallback=False)
+    assert calls == [True]
+    calls.clear()
+    assert not nonholo.replan(plan, [0.0, 0.05], near=plan).search.near  # the whole search
+    assert calls == [True, False]
+    with pytest.raises(nonholo.InputError, match="fallback"):
+        nonholo.replan(plan, [0.0, 0.05], near=plan, fallback="no")
 
 
 def test_the_plan_from_a_measured_start_keeps_to_its_budget(arm, monkeypatch):

@@ -263,15 +263,18 @@ def _refine(problem: Problem, mids: np.ndarray, kappa: np.ndarray, totals: np.nd
             (np.exp(x[:, -1])[:, None] * shift).ravel(), np.repeat(f, shift.size))
 
 
-def _near_postures(problem: Problem, mid: np.ndarray) -> np.ndarray:
+def _near_postures(problem: Problem, mid: np.ndarray, span: float) -> np.ndarray:
     """The postures of a search near ``mid``: one active joint, :data:`NEAR_NODES` each side
-    :data:`NEAR_STEP` apart within the joint's limits; several, ``mid`` alone."""
+    :data:`NEAR_STEP` apart within θ_a0 ± ``span`` and the joint's limits (as the whole
+    search's, the start posture itself left out); several, ``mid`` alone."""
     r = problem.robot
     if r.a.size > 1:
         return np.asarray(mid, dtype=float)[None].copy()
-    lo, hi = r.lower[r.a][0], r.upper[r.a][0]
-    nodes = float(mid[0]) + NEAR_STEP * np.arange(-NEAR_NODES, NEAR_NODES + 1)
-    return nodes[(nodes >= lo) & (nodes <= hi)][:, None]
+    a, b = posture_range(problem, span)
+    x0 = float(problem.start_a[0])
+    offsets = float(mid[0]) - x0 + NEAR_STEP * np.arange(-NEAR_NODES, NEAR_NODES + 1)
+    keep = (offsets >= a) & (offsets <= b) & (np.abs(offsets) > 1e-9)
+    return x0 + offsets[keep][:, None]
 
 
 def search_turning(problem: Problem, options: SearchOptions,
@@ -313,7 +316,8 @@ def _search_turning(problem: Problem, options: SearchOptions,
     if options.ranking_steps is None:
         problem.ranking = ranking_integrator(
             problem, dataclasses.replace(options, ranking_steps=RANKING_STEPS))
-    mids = _postures(problem, options) if near is None else _near_postures(problem, near[0])
+    mids = (_postures(problem, options) if near is None
+            else _near_postures(problem, near[0], options.span))
     if not mids.shape[0]:
         raise NoPlanError("no posture of the window about the seed lies within the active "
                           "joint's limits")

@@ -409,3 +409,20 @@ def test_where_the_sobol_set_has_no_pair_the_turning_search_tries_wider_sets(mon
         nonholo.NoPlanError("nothing joins")))
     with pytest.raises(nonholo.NoPlanError, match="searched again with 1024 candidates"):
         nonholo.plan(arm, start, goal, start_rate=0.6)
+
+
+def test_a_window_about_a_seed_keeps_to_the_search_span(planar_2r):
+    """A turning search near a seed looks only at postures the whole search would
+    (θ_a0 ± span): a seed beyond the span gives the whole search's plan, within it."""
+    from nonholo.planner import replan
+
+    ahead = nonholo.plan(planar_2r, [0.2, 0.3], [0.524, 1.571], start_rate=0.5, scene=None)
+    span = 0.3
+    assert abs(float(ahead.intermediate[0]) - 0.2) > span  # the seed lies beyond the span
+    p = replan(ahead, [0.2, 0.32], start_rate=0.52, near=ahead,
+               search_options=nonholo.SearchOptions(span=span))
+    assert "near a seed" not in p.search.method and p.check.defect <= 1e-6
+    assert abs(float(p.intermediate[0]) - 0.2) <= span + 1e-9
+    # Within the span, the window is searched.
+    q = replan(ahead, [0.2, 0.32], start_rate=0.52, near=ahead)
+    assert "near a seed" in q.search.method

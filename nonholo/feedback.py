@@ -904,11 +904,11 @@ class LandingController:
             # optimum may lie outside the window, or other profiles be better there: the
             # robust search ranks the family's again): the whole search.
             cost = WHOLE_BASE + WHOLE_COST * pairs  # the robust and nominal whole searches
-            if cfg.uncertainty is None:
-                new = _shorter(new, self._replan(theta, 0.0)[0])
-            elif time.perf_counter() - began + cost * unit <= budget:
+            if (cfg.uncertainty is not None
+                    and time.perf_counter() - began + cost * unit <= budget):
                 new = self._robust(theta)[0]
-            else:  # beyond the budget: the nominal whole search against the window's plan
+            else:  # no uncertainty, or beyond the budget: the nominal whole search against
+                # the window's plan (robust: only with an uncertainty)
                 nominal = self._replan(theta, 0.0)[0]
                 new = self._safer(new, nominal) if robust else _shorter(new, nominal)
         return new, time.perf_counter() - began

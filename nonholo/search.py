@@ -17,6 +17,7 @@ import dataclasses
 import logging
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 
@@ -29,6 +30,7 @@ from .problem import COARSE_MARGIN, Ends, Problem
 from .profiles import CYCLOID, BangBang, Cycloid, Profile, Trapezoid, make_profile
 
 log = logging.getLogger(__name__)
+T = TypeVar("T")
 
 #: RK4 steps of the fast search's ranking, one active joint (splined) and several.
 RANKING_STEPS_1D = 32
@@ -853,20 +855,26 @@ def search(problem: Problem, options: SearchOptions, family: type | None = None,
                            problem.integrator, problem.profiles, None, problem.min_free,
                            problem.cache, problem.evaluations)
         return _search_exhaustive(fallback, options)
+    return on_wider_sets(lambda o: _several(problem, o, family, cycloid), options,
+                         "the Sobol set")
+
+
+def on_wider_sets(run: Callable[[SearchOptions], T], options: SearchOptions, what: str) -> T:
+    """``run(options)``, and where it refuses (:class:`NoPlanError`), ``run`` again on the
+    :data:`WIDER` candidate sets (more points, other scrambles) before refusing: a refusal
+    must not be one another seed or count would beat. ``what`` names the first set in the
+    log."""
     try:
-        return _several(problem, options, family, cycloid)
+        return run(options)
     except NoPlanError as first:
-        # Before refusing, the whole search again on wider candidate sets (more points,
-        # other scrambles): a refusal must not be one another seed or count would beat.
         tried = []
-        for count, s in WIDER:
+        for count, offset in WIDER:
             wider = dataclasses.replace(options, candidates=max(count, options.candidates),
-                                        seed=options.seed + s)
+                                        seed=options.seed + offset)
             tried.append(f"{wider.candidates} candidates with seed {wider.seed}")
-            log.info("no plan from the Sobol set (%s); searching again with %s", first,
-                     tried[-1])
+            log.info("no plan from %s (%s); searching again with %s", what, first, tried[-1])
             try:
-                return _several(problem, wider, family, cycloid)
+                return run(wider)
             except NoPlanError:
                 continue
         raise NoPlanError(f"{first}; searched again with {', '.join(tried)}: no plan") from None

@@ -38,7 +38,7 @@ from .connection import Connection, connect, mask, take, take_rows
 from .constants import TWO_PI
 from .errors import NoPlanError
 from .problem import Ends, Problem
-from .search import (WIDER, Found, SearchOptions, SearchReport, _sobol_candidates,
+from .search import (Found, SearchOptions, SearchReport, _sobol_candidates, on_wider_sets,
                      posture_range, ranking_integrator)
 
 log = logging.getLogger(__name__)
@@ -284,28 +284,15 @@ def search_turning(problem: Problem, options: SearchOptions,
     ``near`` = (θ_am (n-1,) rad, κ_A 1/s). Returns the finalists that can be joined, best
     first, and the report. Several active joints: where the Sobol set has no pair that can
     be joined, the whole search runs again on the wider sets the search from rest tries
-    (:data:`~nonholo.search.WIDER`: more points, other scrambles) before refusing.
+    (:func:`~nonholo.search.on_wider_sets`) before refusing.
 
     Raises:
         NoPlanError: no pair can be joined within the limits.
     """
-    try:
+    if near is not None or problem.robot.a.size == 1:
         return _search_turning(problem, options, near)
-    except NoPlanError as first:
-        if near is not None or problem.robot.a.size == 1:
-            raise
-        tried = []
-        for count, offset in WIDER:
-            wider = dataclasses.replace(options, candidates=max(count, options.candidates),
-                                        seed=options.seed + offset)
-            tried.append(f"{wider.candidates} candidates with seed {wider.seed}")
-            log.info("no plan from the turning passive joint (%s); searching again with %s",
-                     first, tried[-1])
-            try:
-                return _search_turning(problem, wider, None)
-            except NoPlanError:
-                continue
-        raise NoPlanError(f"{first}; searched again with {', '.join(tried)}: no plan") from None
+    return on_wider_sets(lambda o: _search_turning(problem, o), options,
+                         "the turning passive joint's Sobol set")
 
 
 def _search_turning(problem: Problem, options: SearchOptions,
